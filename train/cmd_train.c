@@ -40,7 +40,7 @@ void openblas_set_num_threads(int);
 
 typedef struct LossRow {
     long step;
-    double lr, total, bij, orth, lap, desc, sup, seconds;
+    double lr, total, bij, orth, lap, desc, sup, couple, seconds;
 } LossRow;
 
 typedef struct LossLog {
@@ -64,11 +64,11 @@ static int loss_write_csv(const LossLog *l, const char *path, DfmError *err) {
     size_t cap = 128 + (size_t)l->n * 160, len = 0;
     char *buf = malloc(cap);
     if (!buf) return dfm_error_set(err, "%s: out of memory", path);
-    len += (size_t)snprintf(buf, cap, "step,lr,loss,bij,orth,lap,desc,sup,seconds\n");
+    len += (size_t)snprintf(buf, cap, "step,lr,loss,bij,orth,lap,desc,sup,couple,seconds\n");
     for (long i = 0; i < l->n; i++) {
         const LossRow *r = &l->rows[i];
-        len += (size_t)snprintf(buf + len, cap - len, "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6f\n", r->step, r->lr,
-                                r->total, r->bij, r->orth, r->lap, r->desc, r->sup, r->seconds);
+        len += (size_t)snprintf(buf + len, cap - len, "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6f\n", r->step,
+                                r->lr, r->total, r->bij, r->orth, r->lap, r->desc, r->sup, r->couple, r->seconds);
     }
     int rc = fs_write_atomic(path, buf, len, err);
     free(buf);
@@ -83,8 +83,8 @@ static void loss_read_csv(LossLog *l, const char *path, long up_to) {
     char *line = strchr(text, '\n');
     while (line && *++line) {
         LossRow r;
-        if (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &r.step, &r.lr, &r.total, &r.bij, &r.orth, &r.lap, &r.desc,
-                   &r.sup, &r.seconds) == 9 &&
+        if (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &r.step, &r.lr, &r.total, &r.bij, &r.orth, &r.lap,
+                   &r.desc, &r.sup, &r.couple, &r.seconds) == 10 &&
             r.step <= up_to)
             loss_push(l, r);
         line = strchr(line, '\n');
@@ -412,7 +412,7 @@ int cmd_train(int argc, char **argv) {
         }
         if (src) goto done;
         step++;
-        LossRow row = {step, lr, r.total, r.bij, r.orth, r.lap, r.desc, r.sup, secs};
+        LossRow row = {step, lr, r.total, r.bij, r.orth, r.lap, r.desc, r.sup, r.couple, secs};
         if (loss_push(&log, row)) {
             dfm_error_set(&err, "out of memory (loss log)");
             goto done;
@@ -420,8 +420,8 @@ int cmd_train(int argc, char **argv) {
         char extra[200];
         if (supervised) snprintf(extra, sizeof extra, "loss %.4g  lr %.2g", r.total, lr);
         else
-            snprintf(extra, sizeof extra, "loss %.4g (bij %.3g orth %.3g lap %.3g desc %.3g)  lr %.2g", r.total, r.bij,
-                     r.orth, r.lap, r.desc, lr);
+            snprintf(extra, sizeof extra, "loss %.4g (bij %.3g orth %.3g lap %.3g desc %.3g couple %.3g)  lr %.2g",
+                     r.total, r.bij, r.orth, r.lap, r.desc, r.couple, lr);
         progress_update(&prog, step, extra);
         if (cfg.train.checkpoint_every > 0 && step % cfg.train.checkpoint_every == 0 && step < total) {
             // The loss log first: a crash between the two leaves a log that is ahead of the

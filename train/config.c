@@ -67,6 +67,9 @@ static const Field FIELDS[] = {
     NUM("loss", "w_pre", K_REAL, loss.w_pre, 0, 1e12),
     NUM("loss", "sub_pre", K_REAL, loss.sub_pre, 0, 1),
     NUM("loss", "w_sup", K_REAL, loss.w_sup, 0, 1e12),
+    NUM("loss", "w_couple", K_REAL, loss.w_couple, 0, 1e12),
+    NUM("loss", "tau", K_REAL, loss.tau, 1e-4, 100),
+    NUM("loss", "couple_samples", K_INT, loss.couple_samples, 0, 1000000),
     ENUM("optim", "type", optim.type, OPTIM_NAMES),
     NUM("optim", "lr", K_REAL, optim.lr, 1e-12, 10),
     NUM("optim", "beta1", K_REAL, optim.beta1, 0, 0.999999),
@@ -123,6 +126,9 @@ void config_defaults(DfmConfig *c) {
     c->loss.w_pre = 1e5;
     c->loss.sub_pre = 0.2;
     c->loss.w_sup = 1;
+    c->loss.w_couple = 0;  // off: SURFMNet's four terms only
+    c->loss.tau = 0.07;
+    c->loss.couple_samples = 1000;
     c->optim.type = CFG_OPTIM_ADAM;
     c->optim.lr = 1e-3;
     c->optim.beta1 = 0.9;

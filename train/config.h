@@ -11,7 +11,7 @@
 //   data:   dir, train_list, test_list, cache_dir
 //   model:  width, n_blocks, mlp_hidden, dropout, out_features, k_eig, input, n_descr
 //   fmap:   k, mu, mask, both_directions
-//   loss:   type, w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup
+//   loss:   type, w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
 //   train:  steps, epochs, checkpoint_every, seed, threads, log_every, out_dir, augment
 //   eval:   zoomout ("K0:K1" or "")
@@ -59,6 +59,9 @@ typedef struct DfmConfig {
         int type;  // CfgLoss
         double w_bij, w_orth, w_lap, w_pre, w_sup;
         double sub_pre;  // fraction of descriptors used by the descriptor term (0.2)
+        double w_couple;     // unsupervised: weight of the FM / soft-point-map coupling (0 = off)
+        double tau;          // its softmax temperature on normalised features (0.07)
+        int couple_samples;  // vertices sampled per shape per step for it (1000; 0 = all)
     } loss;
     struct {
         int type;  // CfgOptim

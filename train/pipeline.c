@@ -5,6 +5,8 @@
 #include <string.h>
 
 #include "core/timer.h"
+#include "core/arena.h"
+#include "fmap/coupling.h"
 #include "fmap/fmap_gt.h"
 #include "fmap/losses.h"
 #include "geom/descriptors.h"
@@ -115,6 +117,25 @@ Tensor *pipeline_forward(Graph *g, DiffusionNet *net, const ShapeData *sd, const
     return ag_matmul(g, em, f, 1, 0);  // (k, P) = (diag(M) Φ_k)ᵀ F
 }
 
+// Coupling of both maps with the features' soft point maps (coupling.h), on a fresh vertex
+// sample of each shape (drawn from data_rng, kept in the arena for backward):
+//     L(C_xy; F_x → F_y) + L(C_yx; F_y → F_x).
+static Tensor *pipeline_coupling_loss(Graph *g, Tensor *cxy, Tensor *cyx, const ShapeData *x, Tensor *fx,
+                                      const ShapeData *y, Tensor *fy, const DfmConfig *cfg, Rng *data_rng) {
+    const ShapeData *sd[2] = {x, y};
+    CouplingShape cs[2];
+    for (int t = 0; t < 2; t++) {
+        int nv = sd[t]->ops.nv, n = cfg->loss.couple_samples > 0 ? cfg->loss.couple_samples : nv;
+        int *idx = arena_alloc(&g->arena, sizeof(int) * (size_t)nv);
+        if (!idx) return graph_fail(g, "coupling", NULL, NULL, "out of memory");
+        int got = fmap_coupling_sample(idx, nv, n, data_rng);
+        cs[t] = (CouplingShape){sd[t]->ops.evecs, nv, sd[t]->ops.k, sd[t]->ops.mass, idx, got};
+    }
+    Tensor *l = fmap_loss_coupling(g, cxy, fx, fy, &cs[0], &cs[1], cfg->loss.tau);
+    if (l && cyx) l = ag_add(g, l, fmap_loss_coupling(g, cyx, fy, fx, &cs[1], &cs[0], cfg->loss.tau));
+    return l;
+}
+
 int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig *cfg, const ShapeData *x,
                         const ShapeData *y, Rng *data_rng, PipelineStep *res, DfmError *err) {
     double t0 = dfm_now_ms();
@@ -146,11 +167,20 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
         SurfmnetShape sx = {x->ops.evecs, x->ops.k, x->ops.mass, x->ops.evals, fx};
         SurfmnetShape sy = {y->ops.evecs, y->ops.k, y->ops.mass, y->ops.evals, fy};
         SurfmnetTerms terms;
-        loss = fmap_loss_surfmnet(g, cxy, cyx, &sx, &sy, &w, data_rng, &terms);
-        res->bij = terms.bij;
-        res->orth = terms.orth;
-        res->lap = terms.lap;
-        res->desc = terms.desc;
+        bool any_surfmnet = w.bij > 0 || w.orth > 0 || w.lap > 0 || w.desc > 0;
+        if (any_surfmnet) {
+            loss = fmap_loss_surfmnet(g, cxy, cyx, &sx, &sy, &w, data_rng, &terms);
+            res->bij = terms.bij;
+            res->orth = terms.orth;
+            res->lap = terms.lap;
+            res->desc = terms.desc;
+        }
+        if (cfg->loss.w_couple > 0 && (loss || !any_surfmnet)) {
+            Tensor *lc = pipeline_coupling_loss(g, cxy, cyx, x, fx, y, fy, cfg, data_rng);
+            if (lc) res->couple = lc->data[0];
+            Tensor *wl = lc ? ag_scale(g, lc, cfg->loss.w_couple) : NULL;
+            loss = loss ? (wl ? ag_add(g, loss, wl) : NULL) : wl;
+        }
     } else if (cxy) {
         const Shape *sx = x->shape, *sy = y->shape;
         double *cgt = malloc(sizeof(double) * (size_t)k * (size_t)k * 2);

@@ -47,14 +47,15 @@ Tensor *pipeline_forward(Graph *g, DiffusionNet *net, const ShapeData *sd, const
 // The loss terms of one step (unweighted SURFMNet terms, or the supervised loss) and the
 // time of the forward (both shapes, FM layer, loss) and of the backward + Adam update.
 typedef struct PipelineStep {
-    double total, bij, orth, lap, desc, sup;
+    double total, bij, orth, lap, desc, sup, couple;
     double fwd_ms, bwd_ms;
 } PipelineStep;
 
 // One training step on the pair (x → y): random rotations (xyz input with
 // train.augment), both shapes' forward, the FM layer (both directions for the
 // unsupervised loss or fmap.both_directions), the loss of cfg->loss, backward, one Adam
-// update, gradients zeroed. data_rng draws the rotations and the descriptor subsample.
+// update, gradients zeroed. data_rng draws the rotations, the descriptor subsample and
+// the vertex samples of the coupling term (loss.w_couple > 0).
 // Returns 0 or -1 with err (naming the pair).
 int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig *cfg, const ShapeData *x,
                         const ShapeData *y, Rng *data_rng, PipelineStep *res, DfmError *err);

@@ -59,7 +59,7 @@ echo "killed and resumed at step $resumed_at of $STEPS"
 [ -n "$resumed_at" ] && [ "$resumed_at" -gt 0 ] && [ "$resumed_at" -lt "$STEPS" ] || { echo "bad resume step"; exit 1; }
 "$PY" "$SRC/tests/train/st_compare.py" "$T/a/final.safetensors" "$T/b/final.safetensors"
 # The loss log of the resumed run is the uninterrupted one.
-cmp <(cut -d, -f1-8 "$T/a/loss.csv") <(cut -d, -f1-8 "$T/b/loss.csv") || { echo "loss logs differ"; exit 1; }
+cmp <(cut -d, -f1-9 "$T/a/loss.csv") <(cut -d, -f1-9 "$T/b/loss.csv") || { echo "loss logs differ"; exit 1; }
 # A corrupt checkpoint is refused with a clear message and a non-zero exit.
 cp "$T/b/final.safetensors" "$T/bad.safetensors"
 printf '\x01' | dd of="$T/bad.safetensors" bs=1 seek=200 conv=notrunc 2>/dev/null
