@@ -90,6 +90,7 @@ typedef struct Variant {
 
 int main(int argc, char **argv) {
     AxiomaticParams fp = fmap_axiomatic_defaults();
+    int brute = 0, n_clusters = 0;
     int k = fp.k, k0 = -1, k1 = 110, step = 5, wks_k = -1, train = 0, euclid = 0, max_pairs = 1 << 30, quiet = 0, n_samples = 0, n_shapes = N_SHAPES, zo_lstsq = 0;
     const char *csv = NULL, *variants = NULL;
     int j_lo = 1, j_hi = N_SHAPES - 1;  // target shapes (indices in the split), for sharding
@@ -105,6 +106,8 @@ int main(int argc, char **argv) {
             i++;
         } else if (!strcmp(a, "--step")) step = atoi(v), i++;
         else if (!strcmp(a, "--samples")) n_samples = atoi(v), i++;
+        else if (!strcmp(a, "--brute")) brute = atoi(v), i++;
+        else if (!strcmp(a, "--clusters")) n_clusters = atoi(v), i++;
         else if (!strcmp(a, "--shapes")) n_shapes = atoi(v), i++;
         else if (!strcmp(a, "--zo-lstsq")) zo_lstsq = atoi(v), i++;
         else if (!strcmp(a, "--orient")) fp.w_orient = atof(v), i++;
@@ -153,7 +156,7 @@ int main(int argc, char **argv) {
     sp.wks_k = wks_k > 0 ? wks_k : k;
     sp.ops_k = k;  // per-mesh FM operators, reused by the 19 pairs of each shape
     if (sp.wks_k > sp.k_eig) sp.k_eig = sp.wks_k;
-    ZoomOutParams zo = {.k_init = k, .k_final = k1, .step = step, .n_samples = n_samples};
+    ZoomOutParams zo = {.k_init = k, .k_final = k1, .step = step, .n_samples = n_samples, .brute_force = brute, .n_clusters = n_clusters};
 
     const char *data = getenv("DFM_DATA");
     if (!data || !*data) data = "../shared/data";

@@ -128,19 +128,23 @@ int fmap_axiomatic_match(int *p2p_st, int *p2p_st_fm, const AxiomaticShape *src,
     else
         rc = fmap_axiomatic_fit(c, &bx, &by, tgt->descr, src->descr, src->p, &tgt->mesh, &src->mesh, fp, err);
     tm.fit_ms = dfm_now_ms() - t0;
-    if (rc == 0 && (p2p_st_fm || !zo)) {
+    // The point map of the fitted C is also ZoomOut's first map (fmap_zoomout_continue).
+    int *p2p_fm = p2p_st_fm ? p2p_st_fm : zo ? malloc(sizeof(int) * (size_t)src->nv) : p2p_st;  // (V_src)
+    if (rc == 0 && !p2p_fm) rc = dfm_error_set(err, "fmap_axiomatic_match: out of memory");
+    if (rc == 0) {
         t0 = dfm_now_ms();
-        rc = fmap_pointmap_from_C(zo ? p2p_st_fm : p2p_st, c, k, k, &bx, &by, err);
+        rc = fmap_pointmap_from_C(p2p_fm, c, k, k, &bx, &by, err);
         tm.p2p_ms = dfm_now_ms() - t0;
-        if (rc == 0 && !zo && p2p_st_fm) memcpy(p2p_st_fm, p2p_st, sizeof(int) * (size_t)src->nv);
+        if (rc == 0 && !zo && p2p_fm != p2p_st) memcpy(p2p_st, p2p_fm, sizeof(int) * (size_t)src->nv);
     }
     if (rc == 0 && zo) {
         t0 = dfm_now_ms();
         FmapBasis bz = by;
         if (fp->zoomout_lstsq) bz.mass = NULL;
-        rc = fmap_zoomout(NULL, p2p_st, c, &bx, &bz, zo, err);
+        rc = fmap_zoomout_continue(NULL, p2p_st, c, p2p_fm, &bx, &bz, zo, err);
         tm.zoomout_ms = dfm_now_ms() - t0;
     }
+    if (p2p_fm != p2p_st_fm && p2p_fm != p2p_st) free(p2p_fm);
     free(c);
     if (times) *times = tm;
     return rc;

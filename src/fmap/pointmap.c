@@ -13,14 +13,22 @@
 // the GEMM that writes it and the argmin pass that reads it.
 enum { NN_BQ = 128, NN_BR = 512 };
 
-// Exact double squared distance between two rows.
+// Exact double squared distance between two rows: the one definition both searches rank
+// by (eight partial sums, so that the compiler keeps them in two vector registers instead
+// of one serial chain of additions).
 static double row_dist2(const double *a, const double *b, int dim) {
-    double s = 0.0;
-    for (int t = 0; t < dim; t++) {
+    double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    int t = 0;
+    for (; t + 8 <= dim; t += 8)
+        for (int u = 0; u < 8; u++) {
+            double d = a[t + u] - b[t + u];
+            s[u] += d * d;
+        }
+    for (int u = 0; t < dim; t++, u++) {
         double d = a[t] - b[t];
-        s += d * d;
+        s[u] += d * d;
     }
-    return s;
+    return ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7]));
 }
 
 int fmap_nn_search(int *nn, double *dist2, const double *query, int nq, int ldq,
@@ -206,4 +214,194 @@ int fmap_C_from_pointmap(double *c_xy, const int *p2p_yx, int k_y, int k_x, cons
                              "(LAPACK dposv info=%d): the eigenvectors of y are degenerate",
                              k_y, (int)info);
     return 0;
+}
+
+// ---- warm-started exact search (see pointmap.h) ----
+
+void fmap_nn_clusters_free(FmapNNClusters *cl) {
+    if (!cl) return;
+    free(cl->order), free(cl->start), free(cl->label);
+    memset(cl, 0, sizeof *cl);
+}
+
+int fmap_nn_clusters_build(FmapNNClusters *cl, const double *pts, int n, int ld, int dim, int m,
+                           DfmError *err) {
+    memset(cl, 0, sizeof *cl);
+    if (n < 1 || dim < 1 || ld < dim || m < 1 || m > n)
+        return dfm_error_set(err, "fmap_nn_clusters_build: bad sizes n=%d dim=%d ld=%d m=%d (need 1 <= m <= n)", n,
+                             dim, ld, m);
+    for (int v = 0; v < n; v++) {
+        double s = 0.0;
+        for (int t = 0; t < dim; t++) s += pts[(size_t)v * ld + t] * pts[(size_t)v * ld + t];
+        if (!isfinite(s)) return dfm_error_set(err, "fmap_nn_clusters_build: row %d is not finite", v);
+    }
+    double *mind = malloc(sizeof(double) * (size_t)n);  // (n) squared distance to the nearest seed
+    cl->label = malloc(sizeof(int) * (size_t)n);
+    cl->order = malloc(sizeof(int) * (size_t)n);
+    cl->start = calloc((size_t)m + 1, sizeof(int));
+    if (!mind || !cl->label || !cl->order || !cl->start) {
+        free(mind);
+        fmap_nn_clusters_free(cl);
+        return dfm_error_set(err, "fmap_nn_clusters_build: out of memory (n=%d, m=%d)", n, m);
+    }
+    // Farthest-point seeds: each new seed is the point farthest from all previous ones, and
+    // the labels follow the nearest seed (Voronoi cells) as they are added.
+    int seed = 0, used = 0;
+    for (int i = 0; i < m; i++) {
+        const double *sp = pts + (size_t)seed * ld;
+        double far = -1.0;
+        int next = 0;
+        for (int v = 0; v < n; v++) {
+            double d = row_dist2(pts + (size_t)v * ld, sp, dim);
+            if (i == 0 || d < mind[v]) mind[v] = d, cl->label[v] = i;
+            if (mind[v] > far) far = mind[v], next = v;
+        }
+        used = i + 1;
+        if (!(far > 0.0)) break;  // every point coincides with a seed: fewer clusters
+        seed = next;
+    }
+    cl->n = n, cl->m = used;
+    for (int v = 0; v < n; v++) cl->start[cl->label[v] + 1]++;
+    for (int c = 0; c < used; c++) cl->start[c + 1] += cl->start[c];
+    free(mind);
+    // Counting sort by label: order lists each cluster's points in increasing index.
+    int *fill = malloc(sizeof(int) * (size_t)used);  // (m) next free slot per cluster
+    if (!fill) {
+        fmap_nn_clusters_free(cl);
+        return dfm_error_set(err, "fmap_nn_clusters_build: out of memory (m=%d)", m);
+    }
+    for (int c = 0; c < used; c++) fill[c] = cl->start[c];
+    for (int v = 0; v < n; v++) cl->order[fill[cl->label[v]]++] = v;
+    free(fill);
+    return 0;
+}
+
+int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const double *ref, int nr, int ldr,
+                        int dim, const FmapNNClusters *cl, const int *guess, FmapNNWarmStats *stats,
+                        DfmError *err) {
+    if (nq < 1 || nr < 1 || dim < 1 || ldq < dim || ldr < dim)
+        return dfm_error_set(err,
+                             "fmap_nn_search_warm: bad sizes nq=%d nr=%d dim=%d ldq=%d ldr=%d "
+                             "(need nq, nr, dim >= 1 and ld >= dim)",
+                             nq, nr, dim, ldq, ldr);
+    if (!cl || cl->n != nr || cl->m < 1)
+        return dfm_error_set(err, "fmap_nn_search_warm: clusters cover %d points, the references are %d",
+                             cl ? cl->n : 0, nr);
+    for (int i = 0; i < nq; i++)
+        if (guess[i] < 0 || guess[i] >= nr)
+            return dfm_error_set(err, "fmap_nn_search_warm: guess %d is %d, outside [0, %d)", i, guess[i], nr);
+    const int m = cl->m;
+    double *cen = calloc((size_t)m * dim, sizeof(double));  // (m, dim) centroids
+    double *rad = malloc(sizeof(double) * (size_t)m);       // (m) radius of each cluster
+    double *drc = malloc(sizeof(double) * (size_t)nr);      // (nr) ‖r − c‖, in cluster order
+    double *cc = malloc(sizeof(double) * (size_t)m * m);    // (m, m) centroid distances
+    if (!cen || !rad || !drc || !cc) {
+        free(cen), free(rad), free(drc), free(cc);
+        return dfm_error_set(err, "fmap_nn_search_warm: out of memory (m=%d, dim=%d)", m, dim);
+    }
+    double rmax = 0.0;
+    int bad = -1;
+    for (int j = 0; j < nr && bad < 0; j++) {
+        double s = 0.0;
+        const double *r = ref + (size_t)j * ldr;
+        for (int u = 0; u < dim; u++) s += r[u] * r[u];
+        if (!isfinite(s)) bad = j;
+        rmax = s > rmax ? s : rmax;
+    }
+    if (bad >= 0) {
+        free(cen), free(rad), free(drc), free(cc);
+        return dfm_error_set(err, "fmap_nn_search_warm: reference row %d is not finite (NaN/Inf in the embedding)", bad);
+    }
+    for (int c = 0; c < m; c++) {
+        double *ce = cen + (size_t)c * dim;
+        const int s0 = cl->start[c], s1 = cl->start[c + 1];
+        for (int t = s0; t < s1; t++) {
+            const double *r = ref + (size_t)cl->order[t] * ldr;
+            for (int u = 0; u < dim; u++) ce[u] += r[u];
+        }
+        if (s1 > s0)
+            for (int u = 0; u < dim; u++) ce[u] /= (double)(s1 - s0);
+        double rc = 0.0;
+        for (int t = s0; t < s1; t++) {
+            drc[t] = sqrt(row_dist2(ref + (size_t)cl->order[t] * ldr, ce, dim));
+            rc = drc[t] > rc ? drc[t] : rc;
+        }
+        rad[c] = rc;
+    }
+    rmax = sqrt(rmax);
+    for (int a = 0; a < m; a++) {
+        cc[(size_t)a * m + a] = 0.0;
+        for (int b = a + 1; b < m; b++) {
+            double d = sqrt(row_dist2(cen + (size_t)a * dim, cen + (size_t)b * dim, dim));
+            cc[(size_t)a * m + b] = cc[(size_t)b * m + a] = d;
+        }
+    }
+    int bad_q = -1;
+    long long n_rows = 0, n_clusters = 0;
+#pragma omp parallel for schedule(dynamic, 32) reduction(+ : n_rows, n_clusters)
+    for (int i = 0; i < nq; i++) {
+        const double *q = query + (size_t)i * ldq;
+        double qn2 = 0.0;
+        for (int u = 0; u < dim; u++) qn2 += q[u] * q[u];
+        if (!isfinite(qn2)) {
+#pragma omp critical(fmap_nn_warm_bad)
+            if (bad_q < 0 || i < bad_q) bad_q = i;
+            continue;
+        }
+        // Slack on every bound: far above the rounding error of a square root of a sum of
+        // dim squares of numbers below ‖q‖ + 2·max‖r‖ (relative ~dim·1e-16).
+        const double tol = 1e-9 * (sqrt(qn2) + 2.0 * rmax);
+        int bj = guess[i];
+        double best = row_dist2(q, ref + (size_t)bj * ldr, dim);
+        double ub = sqrt(best) + tol;
+        const int g = cl->label[bj];
+        const double dqg = sqrt(row_dist2(q, cen + (size_t)g * dim, dim));
+        const double *ccg = cc + (size_t)g * m;
+        long long rows = 1, clus = 1;
+        // The guess's own cluster first (it tightens the bound most), then every other one
+        // that the bounds cannot exclude.
+        for (int step = -1; step < m; step++) {
+            const int c = step < 0 ? g : step;
+            double dqc = dqg;
+            if (step >= 0) {
+                if (c == g) continue;
+                if (ccg[c] - dqg - rad[c] > ub) continue;  // ‖q − c‖ ≥ ‖c − g‖ − ‖q − g‖
+                dqc = sqrt(row_dist2(q, cen + (size_t)c * dim, dim));
+                clus++;
+                if (dqc - rad[c] > ub) continue;  // every member is at least this far
+            }
+            for (int t = cl->start[c]; t < cl->start[c + 1]; t++) {
+                if (fabs(dqc - drc[t]) > ub) continue;  // ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|
+                const int j = cl->order[t];
+                double d = row_dist2(q, ref + (size_t)j * ldr, dim);
+                rows++;
+                if (d < best || (d == best && j < bj)) {
+                    best = d, bj = j;
+                    ub = sqrt(best) + tol;
+                }
+            }
+        }
+        nn[i] = bj;
+        n_rows += rows, n_clusters += clus;
+    }
+    free(cen), free(rad), free(drc), free(cc);
+    if (bad_q >= 0)
+        return dfm_error_set(err, "fmap_nn_search_warm: query row %d is not finite (NaN/Inf in the embedding)", bad_q);
+    if (stats) stats->rows = n_rows, stats->clusters = n_clusters;
+    return 0;
+}
+
+int fmap_pointmap_from_C_warm(int *p2p_yx, const double *c_xy, int k_y, int k_x, const FmapBasis *x,
+                              const FmapBasis *y, const FmapNNClusters *cl, const int *guess,
+                              FmapNNWarmStats *stats, DfmError *err) {
+    if (check_basis(x, k_x, "fmap_pointmap_from_C_warm", "x", err) ||
+        check_basis(y, k_y, "fmap_pointmap_from_C_warm", "y", err))
+        return -1;
+    double *emb_x = malloc(sizeof(double) * (size_t)x->nv * k_y);  // (V_x, k_y) = Φ_x C_xyᵀ
+    if (!emb_x) return dfm_error_set(err, "fmap_pointmap_from_C_warm: out of memory (%d x %d)", x->nv, k_y);
+    cblas_dgemm(CblasRowMajor, CblasNoTrans, CblasTrans, x->nv, k_y, k_x, 1.0, x->evecs, x->ld, c_xy,
+                k_x, 0.0, emb_x, k_y);
+    int rc = fmap_nn_search_warm(p2p_yx, y->evecs, y->nv, y->ld, emb_x, x->nv, k_y, k_y, cl, guess, stats, err);
+    free(emb_x);
+    return rc;
 }

@@ -54,4 +54,54 @@ int fmap_pointmap_from_C(int *p2p_yx, const double *c_xy, int k_y, int k_x, cons
 int fmap_C_from_pointmap(double *c_xy, const int *p2p_yx, int k_y, int k_x, const FmapBasis *x,
                          const FmapBasis *y, DfmError *err);
 
+// ---- warm-started exact search (ZoomOut's later iterations) ----
+//
+// Between two ZoomOut iterations the point map changes little, so the previous match of a
+// query is a tight upper bound U on its nearest-neighbour distance. The references are
+// grouped once into compact clusters (farthest-point seeds, Voronoi cells, in the spectral
+// embedding of x); a query then visits only the clusters that the triangle inequality
+// cannot exclude: with centroid c and radius ρ, every member r has ‖q − r‖ ≥ ‖q − c‖ − ρ, and
+// individually ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|. All distances are exact double row distances
+// (the same as fmap_nn_search re-ranks with) and the bounds carry a slack far above their
+// rounding error, so the result is identical to fmap_nn_search's, ties included (smallest
+// reference index); only the work depends on the clusters and the guesses.
+typedef struct FmapNNClusters {
+    int n;       // points clustered (the reference rows)
+    int m;       // clusters
+    int *order;  // (n) point indices grouped by cluster
+    int *start;  // (m + 1) cluster c holds order[start[c] .. start[c + 1])
+    int *label;  // (n) cluster of each point
+} FmapNNClusters;
+
+// Clusters of the rows of pts (n, dim), leading dimension ld ≥ dim: m farthest-point seeds
+// (the first is row 0, ties: smallest index) and the Voronoi cell of each.
+// Inputs:  1 ≤ m ≤ n. Outputs: cl allocated (free with fmap_nn_clusters_free).
+// Returns 0, or -1 with err set (bad sizes, allocation failure, non-finite rows).
+int fmap_nn_clusters_build(FmapNNClusters *cl, const double *pts, int n, int ld, int dim, int m,
+                           DfmError *err);
+void fmap_nn_clusters_free(FmapNNClusters *cl);
+
+// Work done by a warm search (for benchmarks): candidate rows whose distance was computed,
+// and clusters whose centroid distance was computed, summed over the queries.
+typedef struct FmapNNWarmStats {
+    long long rows, clusters;
+} FmapNNWarmStats;
+
+// Exact nearest neighbours nn[i] = argmin_j ‖query_i − ref_j‖², same result as
+// fmap_nn_search, from guesses.
+// Inputs:  query (nq, dim) ld ldq; ref (nr, dim) ld ldr; cl clusters of the nr reference
+//          indices (cl->n == nr; any partition is correct, a compact one is fast);
+//          guess (nq) a reference index per query (any; good guesses make it fast).
+// Outputs: nn (nq) (may be the same array as guess); stats, or NULL.
+// Returns 0, or -1 with err set (bad sizes, guess out of range, non-finite input, memory).
+int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const double *ref, int nr, int ldr,
+                        int dim, const FmapNNClusters *cl, const int *guess, FmapNNWarmStats *stats,
+                        DfmError *err);
+
+// fmap_pointmap_from_C with the warm search: cl clusters the V_x vertices of x, guess (V_y)
+// the previous point map (p2p_yx may be the same array).
+int fmap_pointmap_from_C_warm(int *p2p_yx, const double *c_xy, int k_y, int k_x, const FmapBasis *x,
+                              const FmapBasis *y, const FmapNNClusters *cl, const int *guess,
+                              FmapNNWarmStats *stats, DfmError *err);
+
 #endif

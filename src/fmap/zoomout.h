@@ -6,6 +6,8 @@
 //   p2p_yx = nearest neighbours of Φ_y[:, :k] among rows of Φ_x[:, :k] C_xyᵀ   (pointmap.h)
 //   C_xy   = Φ_y[:, :k']⁺ Φ_x[p2p_yx, :k'],  k' = min(k + step, k_final)
 // until k = k_final, and return the final C_xy (k_final, k_final) with its point map.
+// Every point map is the exact nearest neighbour; after the first, the search starts from the
+// previous map (pointmap.h, fmap_nn_search_warm), which the map barely changes between steps.
 // Direction conventions as in pointmap.h.
 #ifndef DFM_FMAP_ZOOMOUT_H
 #define DFM_FMAP_ZOOMOUT_H
@@ -22,6 +24,12 @@ typedef struct ZoomOutParams {
                     // against all vertices of x, and fit C by least squares on those rows
                     // (the sampling acceleration of the paper); then one full-resolution
                     // refit at k_final, and the final point map uses all vertices.
+    int brute_force;  // 1: every point map by brute force (fmap_nn_search). 0 (default): each
+                      // search after the first starts from the previous point map
+                      // (fmap_nn_search_warm): the same maps, much less work.
+    int n_clusters;   // clusters of x's vertices for the warm search (0: V_x / 20)
+    const FmapNNClusters *clusters_x;  // precomputed clusters of x's vertices (e.g. per mesh, on
+                      // Φ_x[:, :K], K ≥ k_final), or NULL: built from Φ_x[:, :k_final] per run
 } ZoomOutParams;
 
 // Inputs:  c_xy_init (k_init, k_init) row-major; bases x, y (y->mass set: M-orthogonal
@@ -30,6 +38,11 @@ typedef struct ZoomOutParams {
 // Returns 0, or -1 with err set (bad parameters, allocation failure).
 int fmap_zoomout(double *c_xy_out, int *p2p_yx, const double *c_xy_init, const FmapBasis *x,
                  const FmapBasis *y, const ZoomOutParams *params, DfmError *err);
+
+// Same, when the caller already has the point map of c_xy_init: p2p_yx_init (V_y) must be
+// fmap_pointmap_from_C(c_xy_init) at k_init (it replaces ZoomOut's first search).
+int fmap_zoomout_continue(double *c_xy_out, int *p2p_yx, const double *c_xy_init, const int *p2p_yx_init,
+                          const FmapBasis *x, const FmapBasis *y, const ZoomOutParams *params, DfmError *err);
 
 // Same, starting from a point map p2p_yx_init (V_y) instead of a functional map (the
 // first C_xy of size k_init is fitted from it).
