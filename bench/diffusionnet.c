@@ -12,6 +12,9 @@
 // reference algorithm and for what dfm executes), the fraction of the best 2048² OpenBLAS
 // sgemm rate measured in the same run, dfm's CPU time, the step arena peak and maxrss.
 // DFM_BENCH_PROFILE=N runs only N threads without PyTorch (for perf record).
+// DFM_BENCH_OPS=N prints instead the time of each layer's forward and each op's backward
+// (summed over blocks, median of REPS) with N threads (N = 1 or 2; 3: both): where the
+// 2-thread time goes.
 // Last line (2 threads):
 //   bench diffusionnet: fwd_ms=… fwdbwd_ms=… torch_fwdbwd_ms=… speedup=… sgemm_frac=… peak_mb=…
 #include <math.h>
@@ -190,6 +193,113 @@ static double dfm_run(Graph *g, DiffusionNet *net, const ShapeCtx *ctx, const Me
     return dt;
 }
 
+// ---- DFM_BENCH_OPS: per-layer forward and per-op backward times ----
+enum { PK_FIRST, PK_DIFF, PK_GRADF, PK_MLP0, PK_MLP1, PK_MLP2, PK_LAST, PK_LOSS, PK_GRADALLOC, PK_N };
+static const char *PK_NAME[PK_N] = {"first_lin", "diffusion", "gradient_features", "mlp.0", "mlp.1",
+                                    "mlp.2+residual", "last_lin", "loss", "rest of backward"};
+
+// Forward of diffusion_net_forward (fused path), timing each layer into tf[kind] and
+// tagging each tape entry it records with its kind.
+static Tensor *forward_timed(Graph *g, DiffusionNet *net, const ShapeCtx *ctx, Tensor *x, double *tf,
+                             int *kind_of) {
+    double t0 = dfm_now_ms();
+#define TAG(k)                                                    \
+    do {                                                          \
+        double t1 = dfm_now_ms();                                 \
+        tf[k] += t1 - t0;                                         \
+        t0 = t1;                                                  \
+        for (int q = 0; q < g->n_tape; q++)                       \
+            if (kind_of[q] < 0) kind_of[q] = k;                   \
+    } while (0)
+    Tensor *h = linear_forward_fused(g, &net->first_lin, &x, 1, ACT_NONE, 0, NULL);
+    TAG(PK_FIRST);
+    for (int b = 0; b < net->cfg.n_blocks; b++) {
+        DiffusionBlock *blk = &net->blocks[b];
+        diffusion_clamp_time(&blk->diffusion);
+        Tensor *xd = diffusion_forward(g, &blk->diffusion, ctx, h);
+        TAG(PK_DIFF);
+        Tensor *parts[3] = {h, xd, gradient_features_forward(g, &blk->gradient_features, ctx, xd)};
+        TAG(PK_GRADF);
+        const Mlp *m = &blk->mlp;
+        Tensor *y = parts[0];
+        for (int i = 0; i < m->n_layers; i++) {
+            int last = i + 1 == m->n_layers;
+            y = linear_forward_fused(g, &m->layers[i], i == 0 ? parts : &y, i == 0 ? 3 : 1,
+                                     last ? ACT_NONE : ACT_RELU, last ? 0.0 : m->dropout, last ? h : NULL);
+            TAG(i == 0 ? PK_MLP0 : last ? PK_MLP2 : PK_MLP1);
+        }
+        h = y;
+    }
+    Tensor *out = linear_forward_fused(g, &net->last_lin, &h, 1, ACT_NONE, 0, NULL);
+    TAG(PK_LAST);
+#undef TAG
+    return out;
+}
+
+__attribute__((noinline)) static void profile_ops(DiffusionNet *net, const ShapeCtx *ctx, const Mesh *m, real *xyz, real *w, Rng *rng,
+                        int reps, int only_threads) {
+    int V = m->nv;
+    Graph g;
+    graph_init(&g, 0, 7);
+    for (int threads = 1; threads <= 2; threads++) {
+        if (only_threads && threads != only_threads) continue;
+        openblas_set_num_threads(threads);
+        omp_set_num_threads(threads);
+        double tf[PK_N][32], tb[PK_N][32], tot_f[32], tot_b[32];
+        for (int r = -2; r < reps; r++) {
+            double f[PK_N] = {0}, b[PK_N] = {0};
+            graph_reset(&g);
+            int kind_of[4096];
+            for (int q = 0; q < 4096; q++) kind_of[q] = -1;
+            input_features_xyz(xyz, m->verts, V, XYZ_ROTATE_SO3, rng, NULL);
+            double t0 = dfm_now_ms();
+            Tensor *x = graph_const(&g, V, 3, xyz);
+            Tensor *y = forward_timed(&g, net, ctx, x, f, kind_of);
+            double t1 = dfm_now_ms();
+            Tensor *loss = ag_sum(&g, ag_mul(&g, y, graph_const(&g, V, net->cfg.c_out, w)));
+            for (int q = 0; q < g.n_tape; q++)
+                if (kind_of[q] < 0) kind_of[q] = PK_LOSS;
+            params_zero_grad(&net->params);
+            if (!loss || g.n_tape > 4096) {
+                fprintf(stderr, "bench diffusionnet: %s\n", g.err.failed ? g.err.msg : "tape too long");
+                exit(1);
+            }
+            // graph_backward with its per-entry profile; the rest of its time is the
+            // gradient allocation and bookkeeping.
+            double prof[4096];
+            g.profile_ms = prof;
+            double t2 = dfm_now_ms();
+            graph_backward(&g, loss);
+            double t4 = dfm_now_ms();
+            g.profile_ms = NULL;
+            double sum = 0;
+            for (int i = 0; i < g.n_tape; i++) {
+                b[kind_of[i]] += prof[i];
+                sum += prof[i];
+            }
+            b[PK_GRADALLOC] = t4 - t2 - sum;
+            if (g.err.failed) {
+                fprintf(stderr, "bench diffusionnet: %s\n", g.err.msg);
+                exit(1);
+            }
+            if (r >= 0) {
+                for (int k = 0; k < PK_N; k++) {
+                    tf[k][r] = f[k];
+                    tb[k][r] = b[k];
+                }
+                tot_f[r] = t1 - t0;
+                tot_b[r] = t4 - t2;
+            }
+        }
+        printf("threads=%d: medians of %d (ms, summed over blocks)   forward   backward\n", threads, reps);
+        for (int k = 0; k < PK_N; k++)
+            printf("  %-20s %8.2f %8.2f\n", PK_NAME[k], median(tf[k], reps), median(tb[k], reps));
+        printf("  %-20s %8.2f %8.2f\n", "total", median(tot_f, reps), median(tot_b, reps));
+    }
+    printf("arena peak %.1f MB\n", g.arena.peak / 1048576.0);
+    graph_free(&g);
+}
+
 int main(int argc, char **argv) {
     // The same OpenMP wait policy as PyTorch gets (libgomp reads it when it loads, hence
     // the re-exec); an explicit OMP_WAIT_POLICY in the environment is kept.
@@ -241,6 +351,10 @@ int main(int argc, char **argv) {
            "via x_d [A_re, A_im], then sparse) fwd %.2f G, fwd+bwd %.2f G\n",
            fl_ref_f * 1e-9, (fl_ref_f + fl_ref_b) * 1e-9, fl_dfm_f * 1e-9, (fl_dfm_f + fl_dfm_b) * 1e-9);
 
+    if (getenv("DFM_BENCH_OPS")) {
+        profile_ops(&net, &ctx, &m, xyz, w, &rng, reps, atoi(getenv("DFM_BENCH_OPS")) % 3);
+        return 0;
+    }
     // DFM_BENCH_PROFILE=N: only N threads, no PyTorch (for perf record and experiments)
     int profile = getenv("DFM_BENCH_PROFILE") ? atoi(getenv("DFM_BENCH_PROFILE")) : 0;
     if (profile < 0 || profile > 2) profile = 1;

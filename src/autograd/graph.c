@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "autograd/ops_internal.h"
+#include "core/timer.h"
 
 void graph_init(Graph *g, size_t arena_block, unsigned long long seed) {
     memset(g, 0, sizeof *g);
@@ -176,9 +177,17 @@ TapeEntry *graph_record_custom(Graph *g, const CustomOp *op, Tensor *out, Tensor
     return record(g, OP_CUSTOM, op, out, in, n_in);
 }
 
-// The gradient buffer of t, allocated on first use; NULL on OOM without an error.
+// The gradient buffer of t, allocated zero-filled on first use; NULL on OOM without an
+// error. An unset buffer (allocated by the backward walk, not yet written) is zeroed now.
 static real *grad_alloc(Graph *g, Tensor *t) {
-    if (!t->grad) t->grad = arena_calloc(&g->arena, tensor_numel(t) * sizeof(real));
+    if (!t->grad) {
+        if (g->in_walk) g->walk_alloc = true;
+        t->grad = arena_calloc(&g->arena, tensor_numel(t) * sizeof(real));
+        t->grad_unset = false;
+    } else if (t->grad_unset) {
+        memset(t->grad, 0, tensor_numel(t) * sizeof(real));
+        t->grad_unset = false;
+    }
     return t->grad;
 }
 
@@ -187,6 +196,34 @@ real *graph_grad(Graph *g, Tensor *t) {
         dfm_error_set(&g->err, "backward: out of memory allocating the gradient of a (%dx%d) "
                       "tensor%s%s", t->rows, t->cols, t->name ? " " : "", t->name ? t->name : "");
     return t->grad;
+}
+
+real *graph_grad_store(Graph *g, Tensor *t, bool *store) {
+    *store = t->grad && t->grad_unset;
+    if (*store) {
+        t->grad_unset = false;
+        return t->grad;
+    }
+    return graph_grad(g, t);
+}
+
+GraphMark graph_mark(const Graph *g) {
+    GraphMark m = {g->arena.current, g->arena.current ? g->arena.current->used : 0, g->arena.in_use};
+    return m;
+}
+
+void graph_rewind(Graph *g, GraphMark m) {
+    // The arena fills its blocks in order and resets a block's fill when it moves on to
+    // it, so putting back the block being filled and its fill gives back everything after.
+    Arena *a = &g->arena;
+    if (m.block) {
+        a->current = m.block;
+        m.block->used = m.used;
+    } else {
+        a->current = a->head;
+        if (a->head) a->head->used = 0;
+    }
+    a->in_use = m.in_use;
 }
 
 int graph_backward(Graph *g, Tensor *loss) {
@@ -215,20 +252,47 @@ int graph_backward_from(Graph *g, Tensor *out) {
     // order, so reverse order reaches an output before its inputs). Out of memory thus
     // fails here, naming the tensor, before any backward runs, and graph_grad never
     // returns NULL inside a backward (custom ops may pass it straight to BLAS).
+    // The buffers are left unset, not zero-filled: the first contribution to each stores
+    // instead of adding (graph_grad_store), or graph_grad zero-fills it on first use.
     for (int i = g->n_tape - 1; i >= 0; i--) {
         TapeEntry *e = &g->tape[i];
         if (!e->out->grad) continue;
-        for (int k = 0; k < e->n_in; k++)
-            if (e->in[k] && e->in[k]->requires_grad && !grad_alloc(g, e->in[k]))
+        for (int k = 0; k < e->n_in; k++) {
+            Tensor *t = e->in[k];
+            if (!t || !t->requires_grad || t->grad) continue;
+            t->grad = arena_alloc(&g->arena, tensor_numel(t) * sizeof(real));
+            if (!t->grad)
                 return dfm_error_set(&g->err, "backward: out of memory allocating the gradient "
-                                     "of input %d (%dx%d) of %s", k, e->in[k]->rows,
-                                     e->in[k]->cols, e->custom ? e->custom->name : op_name(e->op));
+                                     "of input %d (%dx%d) of %s", k, t->rows, t->cols,
+                                     e->custom ? e->custom->name : op_name(e->op));
+            t->grad_unset = true;
+        }
     }
-    for (int i = g->n_tape - 1; i >= 0; i--) {
+    // Each entry's arena allocations are scratch, given back when it returns, so the
+    // step's memory peaks at the activations, the gradients and one op's temporaries. A
+    // backward that allocates a gradient (a tensor the allocation above did not reach)
+    // keeps its memory.
+    g->in_walk = true;
+    int rc = 0;
+    for (int i = g->n_tape - 1; i >= 0 && !rc; i--) {
         TapeEntry *e = &g->tape[i];
+        if (g->profile_ms) g->profile_ms[i] = 0;
         if (!e->out->grad) continue;  // no gradient reached this op
+        if (e->out->grad_unset) grad_alloc(g, e->out);  // its consumers wrote nothing: zero
+        GraphMark m = graph_mark(g);
+        g->walk_alloc = false;
+        double t0 = g->profile_ms ? dfm_now_ms() : 0;
         op_backward(g, e);
-        if (g->err.failed) return -1;
+        if (g->profile_ms) g->profile_ms[i] = dfm_now_ms() - t0;
+        if (!g->walk_alloc) graph_rewind(g, m);
+        if (g->err.failed) rc = -1;
     }
-    return 0;
+    g->in_walk = false;
+    // A gradient no backward wrote (an op that skipped an input) reads as zero.
+    for (int i = 0; i < g->n_tape; i++)
+        for (int k = 0; k < g->tape[i].n_in; k++) {
+            Tensor *t = g->tape[i].in[k];
+            if (t && t->grad && t->grad_unset) grad_alloc(g, t);
+        }
+    return rc;
 }

@@ -53,7 +53,19 @@ struct Graph {
     bool training;     // dropout active
     bool record;       // false: ops compute but record nothing (evaluation)
     DfmError err;      // first error of this pass
+    // Optional profile: when set (n_tape entries), graph_backward_from writes the wall time
+    // of each tape entry's backward in ms into it (0 for entries no gradient reached).
+    double *profile_ms;
+    bool in_walk;      // inside the backward walk (graph_backward_from)
+    bool walk_alloc;   // a gradient was allocated inside the current entry's backward
 };
+
+// A position in the graph's arena (graph_mark), to give back scratch memory allocated
+// after it (graph_rewind).
+typedef struct GraphMark {
+    ArenaBlock *block;
+    size_t used, in_use;
+} GraphMark;
 
 // arena_block: default arena block in bytes (0 = 64 MB). seed: dropout RNG.
 // A new graph has training = true (dropout active) and record = true.
@@ -81,15 +93,30 @@ TapeEntry *graph_record(Graph *g, OpKind op, Tensor *out, Tensor *const *in, int
 TapeEntry *graph_record_custom(Graph *g, const CustomOp *op, Tensor *out, Tensor *const *in,
                                int n_in);
 
-// The gradient buffer of t, allocated zero-filled in the arena on first use.
+// The gradient buffer of t, allocated zero-filled in the arena on first use (a buffer
+// that backward allocated but nobody wrote yet is zero-filled now).
 real *graph_grad(Graph *g, Tensor *t);
+// For a backward that writes EVERY entry of the gradient of t: the buffer, with *store
+// set to true when no contribution has reached it yet. The caller then stores (=, or a
+// GEMM with beta = 0) instead of adding (+=), so backward skips zero-filling gradient
+// buffers (graph_backward_from allocates them unset). *store = false: add as usual.
+real *graph_grad_store(Graph *g, Tensor *t, bool *store);
+
+// Scratch memory: everything allocated in the arena after graph_mark(g) is given back by
+// graph_rewind(g, mark) (no tensor or pointer into it may be used afterwards). Used for a
+// kernel's temporaries, e.g. a forward buffer that backward does not need.
+GraphMark graph_mark(const Graph *g);
+void graph_rewind(Graph *g, GraphMark m);
 
 // Runs backward from a scalar (1×1) loss: sets d loss = 1 and walks the tape in reverse,
 // accumulating (+=) into the gradients of every tensor that requires them, including
 // parameters. All gradient buffers are allocated before the walk, so out of memory fails
 // early ("backward: out of memory allocating the gradient of input 0 (RxC) of OP") and
-// graph_grad never returns NULL inside a backward. Call it once per pass (a second call
-// would add the intermediate gradients again). Returns 0, or -1 with g->err set.
+// graph_grad never returns NULL inside a backward. Memory a backward allocates in the
+// arena is scratch: it is given back after that entry's backward (graph_rewind), so a
+// backward must not keep pointers into it. Call it once per pass (a second call would
+// add the intermediate gradients again; backward may also consume saved data in place).
+// Returns 0, or -1 with g->err set.
 int graph_backward(Graph *g, Tensor *loss);
 // Same walk, seeded by the caller instead: out->grad must already hold d(something)/d out
 // (e.g. filled after graph_grad(g, out)); out need not be a scalar. For vector-valued

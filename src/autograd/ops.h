@@ -1,7 +1,8 @@
 // Built-in differentiable ops. Each takes the Graph first, then the output-defining
 // inputs, then scalar arguments; each returns a new arena tensor, or NULL with g->err
 // set (bad shapes, NaN/Inf reaching a loss, out of memory) or when an input is NULL.
-// Backward accumulates: gradients are added, never overwritten.
+// Backward accumulates: gradients are added, never overwritten (the first contribution
+// to a buffer the walk left unset may be stored instead, graph_grad_store).
 #ifndef DFM_AUTOGRAD_OPS_H
 #define DFM_AUTOGRAD_OPS_H
 
@@ -39,7 +40,8 @@ Tensor *ag_scale_rows(Graph *g, Tensor *x, const real *v);
 // S x: S (R, x->rows) constant CSR; not copied, must outlive backward. Its structure is
 // validated on every call (rowptr monotone from 0 to nnz, colind in range, values
 // finite; O(nnz)), so a malformed matrix is an error, not a wild read. Forward runs rows
-// in parallel; backward scatters Sᵀ dY serially (deterministic, no Sᵀ formed).
+// in parallel; backward forms Sᵀ in scratch memory and gathers Sᵀ dY rows in parallel
+// (the same bits as a serial scatter, for any thread count).
 Tensor *ag_spmm(Graph *g, const CsrMatrix *s, Tensor *x);
 // Reductions to (1, 1). These are "losses": a NaN or Inf input is an error here.
 Tensor *ag_sum(Graph *g, Tensor *x);

@@ -30,10 +30,15 @@ static Tensor *binary_forward(Graph *g, OpKind op, Tensor *a, Tensor *b) {
     return g->err.failed ? NULL : y;
 }
 
-// d += s * dy over n entries.
-static void acc_scaled(real *d, const real *dy, real s, long n) {
+// d += s * dy over n entries (d = s * dy when store).
+static void acc_scaled(real *d, const real *dy, real s, long n, bool store) {
+    if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-    for (long i = 0; i < n; i++) d[i] += s * dy[i];
+        for (long i = 0; i < n; i++) d[i] = s * dy[i];
+    } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+        for (long i = 0; i < n; i++) d[i] += s * dy[i];
+    }
 }
 
 Tensor *ag_add(Graph *g, Tensor *a, Tensor *b) { return binary_forward(g, OP_ADD, a, b); }
@@ -46,9 +51,10 @@ static void add_sub_backward(Graph *g, TapeEntry *e, real sign_b) {
     for (int k = 0; k < 2; k++) {
         Tensor *x = e->in[k];
         if (!x->requires_grad) continue;
-        real *dx = graph_grad(g, x);
+        bool store;
+        real *dx = graph_grad_store(g, x, &store);
         if (!dx) return;
-        acc_scaled(dx, dy, k == 0 ? (real)1 : sign_b, n);
+        acc_scaled(dx, dy, k == 0 ? (real)1 : sign_b, n, store);
     }
 }
 
@@ -62,10 +68,16 @@ void ag_mul_backward(Graph *g, TapeEntry *e) {
         Tensor *x = e->in[k];
         const real *other = e->in[1 - k]->data;
         if (!x->requires_grad) continue;
-        real *dx = graph_grad(g, x);
+        bool store;
+        real *dx = graph_grad_store(g, x, &store);
         if (!dx) return;
+        if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-        for (long i = 0; i < n; i++) dx[i] += dy[i] * other[i];
+            for (long i = 0; i < n; i++) dx[i] = dy[i] * other[i];
+        } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+            for (long i = 0; i < n; i++) dx[i] += dy[i] * other[i];
+        }
     }
 }
 
@@ -93,9 +105,10 @@ void ag_add_bias_backward(Graph *g, TapeEntry *e) {
     int R = x->rows, C = x->cols;
     const real *dy = e->out->grad;  // (R, C)
     if (x->requires_grad) {
-        real *dx = graph_grad(g, x);
+        bool store;
+        real *dx = graph_grad_store(g, x, &store);
         if (!dx) return;
-        acc_scaled(dx, dy, 1, (long)R * C);
+        acc_scaled(dx, dy, 1, (long)R * C, store);
     }
     if (bias->requires_grad) {
         real *db = graph_grad(g, bias);  // (1, C): column sums of dy
@@ -151,42 +164,61 @@ Tensor *ag_exp(Graph *g, Tensor *x) { return unary_forward(g, OP_EXP, x, 0); }
 void ag_scale_backward(Graph *g, TapeEntry *e) {
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
-    if (dx) acc_scaled(dx, e->out->grad, (real)e->farg[0], (long)tensor_numel(x));
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
+    if (dx) acc_scaled(dx, e->out->grad, (real)e->farg[0], (long)tensor_numel(x), store);
 }
 
 void ag_relu_backward(Graph *g, TapeEntry *e) {
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
     if (!dx) return;
     long n = (long)tensor_numel(x);
     const real *xd = x->data, *dy = e->out->grad;
+    if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-    for (long i = 0; i < n; i++)
-        if (xd[i] > 0) dx[i] += dy[i];
+        for (long i = 0; i < n; i++) dx[i] = xd[i] > 0 ? dy[i] : 0;
+    } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+        for (long i = 0; i < n; i++)
+            if (xd[i] > 0) dx[i] += dy[i];
+    }
 }
 
 void ag_tanh_backward(Graph *g, TapeEntry *e) {  // d tanh = 1 - tanh²
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
     if (!dx) return;
     long n = (long)tensor_numel(x);
     const real *yd = e->out->data, *dy = e->out->grad;
+    if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-    for (long i = 0; i < n; i++) dx[i] += dy[i] * (1 - yd[i] * yd[i]);
+        for (long i = 0; i < n; i++) dx[i] = dy[i] * (1 - yd[i] * yd[i]);
+    } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+        for (long i = 0; i < n; i++) dx[i] += dy[i] * (1 - yd[i] * yd[i]);
+    }
 }
 
 void ag_exp_backward(Graph *g, TapeEntry *e) {  // d exp = exp
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
     if (!dx) return;
     long n = (long)tensor_numel(x);
     const real *yd = e->out->data, *dy = e->out->grad;
+    if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-    for (long i = 0; i < n; i++) dx[i] += dy[i] * yd[i];
+        for (long i = 0; i < n; i++) dx[i] = dy[i] * yd[i];
+    } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+        for (long i = 0; i < n; i++) dx[i] += dy[i] * yd[i];
+    }
 }
 
 // Inverted dropout (Srivastava et al., JMLR 2014, scaled at training time): each entry is
@@ -225,13 +257,19 @@ Tensor *ag_dropout(Graph *g, Tensor *x, double p) {
 void ag_dropout_backward(Graph *g, TapeEntry *e) {
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
     if (!dx) return;
     long n = (long)tensor_numel(x);
     const uint8_t *mask = e->aux;
     const real *dy = e->out->grad;
     real keep_scale = (real)(1.0 / (1.0 - e->farg[0]));
+    if (store) {
 #pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
-    for (long i = 0; i < n; i++)
-        if (mask[i]) dx[i] += dy[i] * keep_scale;
+        for (long i = 0; i < n; i++) dx[i] = mask[i] ? dy[i] * keep_scale : 0;
+    } else {
+#pragma omp parallel for if (n >= AG_PARALLEL_MIN) schedule(static)
+        for (long i = 0; i < n; i++)
+            if (mask[i]) dx[i] += dy[i] * keep_scale;
+    }
 }

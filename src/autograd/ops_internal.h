@@ -35,6 +35,8 @@ void ag_concat_cols_backward(Graph *g, TapeEntry *e);
 void ag_slice_cols_backward(Graph *g, TapeEntry *e);
 void ag_scale_rows_backward(Graph *g, TapeEntry *e);
 void ag_spmm_backward(Graph *g, TapeEntry *e);
+// The plain serial scatter dX += Sᵀ dY that ag_spmm_backward must match bit for bit.
+void ag_spmm_backward_scatter(Graph *g, TapeEntry *e);
 void ag_sum_backward(Graph *g, TapeEntry *e);
 void ag_mean_backward(Graph *g, TapeEntry *e);
 void ag_sqnorm_backward(Graph *g, TapeEntry *e);

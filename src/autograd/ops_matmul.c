@@ -40,20 +40,21 @@ void ag_matmul_backward(Graph *g, TapeEntry *e) {
     int ta = e->iarg[0], tb = e->iarg[1];
     int m = c->rows, n = c->cols, k = ta ? a->rows : a->cols;
     const real *dc = c->grad;  // (m, n)
+    bool store;  // first contribution to the gradient: beta = 0
     if (a->requires_grad) {
-        real *da = graph_grad(g, a);  // (m, k), or (k, m) if ta
+        real *da = graph_grad_store(g, a, &store);  // (m, k), or (k, m) if ta
         if (!da) return;
         if (!ta)  // dA = dC op(B)ᵀ
-            gemm(0, !tb, m, k, n, dc, n, b->data, b->cols, 1, da);
+            gemm(0, !tb, m, k, n, dc, n, b->data, b->cols, store ? 0 : 1, da);
         else      // dA = op(B) dCᵀ
-            gemm(tb, 1, k, m, n, b->data, b->cols, dc, n, 1, da);
+            gemm(tb, 1, k, m, n, b->data, b->cols, dc, n, store ? 0 : 1, da);
     }
     if (b->requires_grad) {
-        real *db = graph_grad(g, b);  // (k, n), or (n, k) if tb
+        real *db = graph_grad_store(g, b, &store);  // (k, n), or (n, k) if tb
         if (!db) return;
         if (!tb)  // dB = op(A)ᵀ dC
-            gemm(!ta, 0, k, n, m, a->data, a->cols, dc, n, 1, db);
+            gemm(!ta, 0, k, n, m, a->data, a->cols, dc, n, store ? 0 : 1, db);
         else      // dB = dCᵀ op(A)
-            gemm(1, ta, n, k, m, dc, n, a->data, a->cols, 1, db);
+            gemm(1, ta, n, k, m, dc, n, a->data, a->cols, store ? 0 : 1, db);
     }
 }

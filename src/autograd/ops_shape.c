@@ -45,10 +45,18 @@ void ag_concat_cols_backward(Graph *g, TapeEntry *e) {
         Tensor *x = e->in[k];
         int ck = x->cols;
         if (x->requires_grad) {
-            real *dx = graph_grad(g, x);  // (R, ck)
+            bool store;
+            real *dx = graph_grad_store(g, x, &store);  // (R, ck)
             if (!dx) return;
-            for (int i = 0; i < R; i++)
-                for (int j = 0; j < ck; j++) dx[(size_t)i * ck + j] += dy[(size_t)i * C + off + j];
+#pragma omp parallel for if ((long)R * ck >= AG_PARALLEL_MIN) schedule(static)
+            for (int i = 0; i < R; i++) {
+                real *d = dx + (size_t)i * ck;
+                const real *s = dy + (size_t)i * C + off;
+                if (store)
+                    memcpy(d, s, (size_t)ck * sizeof(real));
+                else
+                    for (int j = 0; j < ck; j++) d[j] += s[j];
+            }
         }
         off += ck;
     }
@@ -112,11 +120,18 @@ Tensor *ag_scale_rows(Graph *g, Tensor *x, const real *v) {
 void ag_scale_rows_backward(Graph *g, TapeEntry *e) {
     Tensor *x = e->in[0];
     if (!x->requires_grad) return;
-    real *dx = graph_grad(g, x);
+    bool store;
+    real *dx = graph_grad_store(g, x, &store);
     if (!dx) return;
     int R = x->rows, C = x->cols;
     const real *v = e->cptr, *dy = e->out->grad;  // v (R), dy (R, C)
 #pragma omp parallel for if ((long)R * C >= AG_PARALLEL_MIN) schedule(static)
-    for (int i = 0; i < R; i++)
-        for (int j = 0; j < C; j++) dx[(size_t)i * C + j] += v[i] * dy[(size_t)i * C + j];
+    for (int i = 0; i < R; i++) {
+        real *d = dx + (size_t)i * C;
+        const real *s = dy + (size_t)i * C;
+        if (store)
+            for (int j = 0; j < C; j++) d[j] = v[i] * s[j];
+        else
+            for (int j = 0; j < C; j++) d[j] += v[i] * s[j];
+    }
 }

@@ -17,6 +17,7 @@ typedef struct Tensor {
     real *grad;          // (rows, cols), or NULL until backward first touches it
     bool requires_grad;  // a parameter, or computed from one
     const char *name;    // parameters only (e.g. "blocks.2.mlp.0.weight"), else NULL
+    bool grad_unset;     // grad allocated by backward, not yet written (graph_grad_store)
 } Tensor;
 
 static inline size_t tensor_numel(const Tensor *t) { return (size_t)t->rows * (size_t)t->cols; }

@@ -109,10 +109,11 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
             dt[c] += (real)acc;
         }
     }
-    real *dx = x->requires_grad ? graph_grad(g, x) : NULL;
+    bool store = false;
+    real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;
     if (dx) {
         for (size_t o = 0; o < (size_t)K * C; o++) dxsd[o] *= a->coef[o];
         real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C, K, 1, ctx->evecs_mass, K, dxsd, C,
-                  1, dx, C);
+                  store ? 0 : 1, dx, C);
     }
 }

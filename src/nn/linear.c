@@ -164,63 +164,55 @@ static void linear_fused_backward(Graph *g, TapeEntry *e) {
     Tensor *bias = a->has_bias ? e->in[a->n_parts + 1] : NULL;
     Tensor *res = a->has_res ? e->in[a->n_parts + 1 + a->has_bias] : NULL;
     const real *dy = y->grad;  // (R, N)
-    // dpre = d(pre-activation): dy through dropout and ReLU.
-    const real *dpre = dy;
-    if (a->act == ACT_RELU || a->dropout_on) {
-        real *d = arena_alloc(&g->arena, sizeof(real) * (size_t)R * N);  // (R, N)
-        if (!d) {
-            graph_fail(g, "linear_fused backward", y, NULL, "out of memory");
-            return;
-        }
+    // One pass over the rows of dy gives: dpre = d(pre-activation), dy through dropout
+    // and ReLU (dpre = dy without them); the bias gradient's column sums of dpre, as
+    // per-thread partial sums over row ranges added in thread order (deterministic for a
+    // fixed thread count); and the residual's gradient dy.
+    int need_d = a->act == ACT_RELU || a->dropout_on;
+    real *d = need_d ? arena_alloc(&g->arena, sizeof(real) * (size_t)R * N) : NULL;  // (R, N)
+    real *db = bias && bias->requires_grad ? graph_grad(g, bias) : NULL;              // (1, N)
+    bool res_store = false;
+    real *dr = res && res->requires_grad ? graph_grad_store(g, res, &res_store) : NULL;  // (R, N)
+    int nt = (size_t)R * N < NN_PARALLEL_MIN ? 1 : omp_get_max_threads();
+    real *part = db ? arena_calloc(&g->arena, sizeof(real) * (size_t)nt * N) : NULL;  // (nt, N)
+    if ((need_d && !d) || (db && !part) || g->err.failed) {
+        graph_fail(g, "linear_fused backward", y, NULL, "out of memory");
+        return;
+    }
+    const real *dpre = need_d ? d : dy;
+    if (need_d || db || dr) {
         const real *yd = y->data;
         real scale = a->dropout_on ? (real)(1.0 / (1.0 - a->p)) : 1;
         uint32_t lo = (uint32_t)a->seed, hi = (uint32_t)(a->seed >> 32), thr = drop_threshold(a->p);
         int relu = a->act == ACT_RELU, drop = a->dropout_on;
-#pragma omp parallel for schedule(static) if ((size_t)R * N > NN_PARALLEL_MIN)
-        for (int i = 0; i < R; i++) {
-            size_t o = (size_t)i * N;
-            if (relu) {
-                // With ReLU, kept and positive ⟺ y > 0, so the mask is read off y.
-                for (int j = 0; j < N; j++) d[o + j] = (yd[o + j] > 0 ? scale : 0) * dy[o + j];
-            } else if (drop) {
-                for (int j = 0; j < N; j++) {
-                    uint32_t h = drop_hash(lo, hi, (uint32_t)(o + j)) >> 8;
-                    d[o + j] = dy[o + j] * (keep_factor(h, thr) * scale);
-                }
-            }
-        }
-        dpre = d;
-    }
-    if (bias && bias->requires_grad) {
-        // Column sums of dpre: per-thread partial sums over row ranges, then added in
-        // thread order (deterministic for a fixed thread count).
-        real *db = graph_grad(g, bias);
-        if (!db) return;  // out of memory: g->err is set
-        int nt = omp_get_max_threads();
-        if ((size_t)R * N < NN_PARALLEL_MIN) nt = 1;
-        real *part = arena_calloc(&g->arena, sizeof(real) * (size_t)nt * N);  // (nt, N)
-        if (!part) {
-            graph_fail(g, "linear_fused backward", y, NULL, "out of memory");
-            return;
-        }
 #pragma omp parallel num_threads(nt)
         {
             int t = omp_get_thread_num(), T = omp_get_num_threads();
             int i0 = (int)((long)R * t / T), i1 = (int)((long)R * (t + 1) / T);
-            real *acc = part + (size_t)t * N;
-            for (int i = i0; i < i1; i++)
-                for (int j = 0; j < N; j++) acc[j] += dpre[(size_t)i * N + j];
+            real *acc = part ? part + (size_t)t * N : NULL;
+            for (int i = i0; i < i1; i++) {
+                size_t o = (size_t)i * N;
+                if (relu) {
+                    // With ReLU, kept and positive ⟺ y > 0, so the mask is read off y.
+                    for (int j = 0; j < N; j++) d[o + j] = (yd[o + j] > 0 ? scale : 0) * dy[o + j];
+                } else if (drop) {
+                    for (int j = 0; j < N; j++) {
+                        uint32_t h = drop_hash(lo, hi, (uint32_t)(o + j)) >> 8;
+                        d[o + j] = dy[o + j] * (keep_factor(h, thr) * scale);
+                    }
+                }
+                if (acc)
+                    for (int j = 0; j < N; j++) acc[j] += dpre[o + j];
+                if (dr && res_store)
+                    memcpy(dr + o, dy + o, sizeof(real) * (size_t)N);
+                else if (dr)
+                    for (int j = 0; j < N; j++) dr[o + j] += dy[o + j];
+            }
         }
+    }
+    if (db)
         for (int t = 0; t < nt; t++)
             for (int j = 0; j < N; j++) db[j] += part[(size_t)t * N + j];
-    }
-    if (res && res->requires_grad) {
-        real *dr = graph_grad(g, res);
-        if (!dr) return;
-        size_t n = (size_t)R * N;
-#pragma omp parallel for schedule(static) if (n > NN_PARALLEL_MIN)
-        for (size_t i = 0; i < n; i++) dr[i] += dy[i];
-    }
     real *dW = W->requires_grad ? graph_grad(g, W) : NULL;
     if (W->requires_grad && !dW) return;
     int r0 = 0;
@@ -230,10 +222,11 @@ static void linear_fused_backward(Graph *g, TapeEntry *e) {
         if (dW)
             real_gemm(CblasRowMajor, CblasTrans, CblasNoTrans, c, N, R, 1, x->data, c, dpre, N, 1,
                       dW + (size_t)r0 * N, N);
-        real *dx = x->requires_grad ? graph_grad(g, x) : NULL;
+        bool store = false;
+        real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;
         if (dx)
             real_gemm(CblasRowMajor, CblasNoTrans, CblasTrans, R, c, N, 1, dpre, N,
-                      W->data + (size_t)r0 * N, N, 1, dx, c);
+                      W->data + (size_t)r0 * N, N, store ? 0 : 1, dx, c);
         r0 += c;
     }
 }

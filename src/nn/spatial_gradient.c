@@ -47,7 +47,7 @@ Tensor *gradient_features_forward_ref(Graph *g, const GradientFeatures *gf, cons
 typedef struct GradFeatAux {
     const ShapeCtx *ctx;
     real *acat;  // (C, 2C) [A_re, A_im]
-    real *gx, *gy, *bre, *bim;  // (V, C) each
+    real *S;     // (V, 4C) rows [g_x, g_y, b_re, b_im]; backward turns it into D in place
 } GradFeatAux;
 
 static void gradient_features_backward(Graph *g, TapeEntry *e);
@@ -73,50 +73,55 @@ static inline rvec rv_splat(real x) {
     return v;
 }
 
-// Row i of the forward sparse pass, channels [c0, c0 + nb): Z = [x_d, Y_re, Y_im] (V, 3C).
-static inline void gf_row_block(const GradPair *P, const real *Z, int C, int i, int c0, int nb,
-                                real *gx, real *gy, real *bre, real *bim, real *f) {
-    size_t C3 = 3 * (size_t)C, o = (size_t)i * C + c0;
+// Row i of the forward sparse pass, channels [c0, c0 + nb): gathers x_d (V, C) and
+// Y = [Y_re, Y_im] (V, 2C) over row i of the merged pattern; writes row i of S (V, 4C)
+// and of the pre-tanh feature f (V, C).
+static inline void gf_row_block(const GradPair *P, const real *X, const real *Y, int C, int i, int c0,
+                                int nb, real *S, real *f) {
+    size_t C2 = 2 * (size_t)C;
+    real *si = S + (size_t)i * 4 * C + c0, *fi = f + (size_t)i * C + c0;
     if (nb == GF_BLOCK) {
         rvec ax0 = rv_splat(0), ax1 = ax0, ay0 = ax0, ay1 = ax0, ar0 = ax0, ar1 = ax0, ai0 = ax0,
              ai1 = ax0;
         for (int p = P->rowptr[i]; p < P->rowptr[i + 1]; p++) {
-            const real *zj = Z + (size_t)P->colind[p] * C3 + c0;
+            const real *xj = X + (size_t)P->colind[p] * C + c0;
+            const real *yj = Y + (size_t)P->colind[p] * C2 + c0;
             rvec wx = rv_splat(P->wx[p]), wy = rv_splat(P->wy[p]);
-            rvec x0 = rv_load(zj), x1 = rv_load(zj + RV_LANES);
-            rvec r0 = rv_load(zj + C), r1 = rv_load(zj + C + RV_LANES);
-            rvec m0 = rv_load(zj + 2 * C), m1 = rv_load(zj + 2 * C + RV_LANES);
+            rvec x0 = rv_load(xj), x1 = rv_load(xj + RV_LANES);
+            rvec r0 = rv_load(yj), r1 = rv_load(yj + RV_LANES);
+            rvec m0 = rv_load(yj + C), m1 = rv_load(yj + C + RV_LANES);
             ax0 += wx * x0, ax1 += wx * x1;
             ay0 += wy * x0, ay1 += wy * x1;
             ar0 += wx * r0 - wy * m0, ar1 += wx * r1 - wy * m1;
             ai0 += wy * r0 + wx * m0, ai1 += wy * r1 + wx * m1;
         }
-        rv_store(gx + o, ax0), rv_store(gx + o + RV_LANES, ax1);
-        rv_store(gy + o, ay0), rv_store(gy + o + RV_LANES, ay1);
-        rv_store(bre + o, ar0), rv_store(bre + o + RV_LANES, ar1);
-        rv_store(bim + o, ai0), rv_store(bim + o + RV_LANES, ai1);
-        rv_store(f + o, ax0 * ar0 + ay0 * ai0);
-        rv_store(f + o + RV_LANES, ax1 * ar1 + ay1 * ai1);
+        rv_store(si, ax0), rv_store(si + RV_LANES, ax1);
+        rv_store(si + C, ay0), rv_store(si + C + RV_LANES, ay1);
+        rv_store(si + 2 * C, ar0), rv_store(si + 2 * C + RV_LANES, ar1);
+        rv_store(si + 3 * C, ai0), rv_store(si + 3 * C + RV_LANES, ai1);
+        rv_store(fi, ax0 * ar0 + ay0 * ai0);
+        rv_store(fi + RV_LANES, ax1 * ar1 + ay1 * ai1);
         return;
     }
     real ax[GF_BLOCK] = {0}, ay[GF_BLOCK] = {0}, ar[GF_BLOCK] = {0}, ai[GF_BLOCK] = {0};
     for (int p = P->rowptr[i]; p < P->rowptr[i + 1]; p++) {
-        const real *zj = Z + (size_t)P->colind[p] * C3 + c0;
+        const real *xj = X + (size_t)P->colind[p] * C + c0;
+        const real *yj = Y + (size_t)P->colind[p] * C2 + c0;
         real wx = P->wx[p], wy = P->wy[p];
         for (int c = 0; c < nb; c++) {
-            real xj = zj[c], yr = zj[C + c], yi = zj[2 * C + c];
-            ax[c] += wx * xj;
-            ay[c] += wy * xj;
+            real x = xj[c], yr = yj[c], yi = yj[C + c];
+            ax[c] += wx * x;
+            ay[c] += wy * x;
             ar[c] += wx * yr - wy * yi;
             ai[c] += wy * yr + wx * yi;
         }
     }
     for (int c = 0; c < nb; c++) {
-        gx[o + c] = ax[c];
-        gy[o + c] = ay[c];
-        bre[o + c] = ar[c];
-        bim[o + c] = ai[c];
-        f[o + c] = ax[c] * ar[c] + ay[c] * ai[c];
+        si[c] = ax[c];
+        si[C + c] = ay[c];
+        si[2 * C + c] = ar[c];
+        si[3 * C + c] = ai[c];
+        fi[c] = ax[c] * ar[c] + ay[c] * ai[c];
     }
 }
 
@@ -124,49 +129,48 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
                                   Tensor *xd) {
     const char *op = "gradient_features";
     if (!check(g, op, gf, ctx, xd)) return NULL;
-    int V = ctx->nv, C = gf->channels, C2 = 2 * C, C3 = 3 * C;
+    int V = ctx->nv, C = gf->channels, C2 = 2 * C;
     size_t vc = (size_t)V * C;
     Tensor *f = graph_tensor(g, V, C, op);                                    // (V, C)
     real *acat = arena_alloc(&g->arena, sizeof(real) * (size_t)C * C2);      // (C, 2C)
-    real *Z = arena_alloc(&g->arena, sizeof(real) * (size_t)V * C3);         // (V, 3C)
-    real *sv = arena_alloc(&g->arena, sizeof(real) * vc * 4);                // 4 × (V, C)
-    if (!f || !acat || !Z || !sv) return graph_fail(g, op, xd, NULL, "out of memory");
+    real *S = arena_alloc(&g->arena, sizeof(real) * vc * 4);                 // (V, 4C)
+    GradFeatAux *aux = arena_alloc(&g->arena, sizeof *aux);
+    if (!f || !acat || !S || !aux) return graph_fail(g, op, xd, NULL, "out of memory");
     for (int i = 0; i < C; i++) {
         memcpy(acat + (size_t)i * C2, gf->A_re->data + (size_t)i * C, sizeof(real) * C);
         memcpy(acat + (size_t)i * C2 + C, gf->A_im->data + (size_t)i * C, sizeof(real) * C);
     }
-    // Z = [x_d, x_d A_re, x_d A_im]: one row per vertex holds all a neighbour contributes.
+    // Y = x_d [A_re, A_im] (V, 2C) is only needed here: scratch, given back at the end.
+    GraphMark mark = graph_mark(g);
+    real *Y = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
+    if (!Y) return graph_fail(g, op, xd, NULL, "out of memory");
     const real *x = xd->data;
-#pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
-    for (int i = 0; i < V; i++) memcpy(Z + (size_t)i * C3, x + (size_t)i * C, sizeof(real) * C);
-    real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C2, C, 1, x, C, acat, C2, 0, Z + C, C3);
-    real *gx = sv, *gy = sv + vc, *bre = sv + 2 * vc, *bim = sv + 3 * vc;
+    real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C2, C, 1, x, C, acat, C2, 0, Y, C2);
     const GradPair *P = &ctx->grad;
     real *fd = f->data;
-    // Vertex-major: each neighbour's Z row (3C contiguous) is read whole, which the
-    // hardware prefetcher follows; a channel-block-major sweep (slices in L2) measured
-    // slower on FAUST_r's vertex order.
+    // Vertex-major: each neighbour's rows of x_d and Y (C and 2C contiguous) are read
+    // whole, which the hardware prefetcher follows; a channel-block-major sweep (slices
+    // in L2) measured slower on FAUST_r's vertex order.
 #pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
     for (int i = 0; i < V; i++) {
         for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
-            gf_row_block(P, Z, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, gx, gy, bre, bim, fd);
+            gf_row_block(P, x, Y, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, S, fd);
         real_tanh_inplace(fd + (size_t)i * C, C);
     }
+    graph_rewind(g, mark);
     Tensor *in[3] = {xd, gf->A_re, gf->A_im};
     TapeEntry *e = graph_record_custom(g, &GRADFEAT_OP, f, in, 3);
     if (e) {
-        GradFeatAux *aux = arena_alloc(&g->arena, sizeof *aux);
-        if (!aux) return graph_fail(g, op, f, NULL, "out of memory");
-        *aux = (GradFeatAux){ctx, acat, gx, gy, bre, bim};
+        *aux = (GradFeatAux){ctx, acat, S};
         e->aux = aux;
     }
     return f;
 }
 
 // Row i of the transposed pass, channels [c0, c0 + nb): D = [dgx, dgy, dbre, dbim] (V, 4C)
-// gathered over column i of gradX, gradY.
+// gathered over column i of gradX, gradY. The x_d gradient is stored (store) or added.
 static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int i, int c0, int nb,
-                                    real *dY, real *dxd) {
+                                    real *dY, real *dxd, bool store) {
     size_t C4 = 4 * (size_t)C;
     real *dyr = dY + (size_t)i * 2 * C + c0, *dyi = dyr + C;
     if (nb == GF_BLOCK) {
@@ -186,8 +190,13 @@ static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int
         rv_store(dyi, ai0), rv_store(dyi + RV_LANES, ai1);
         if (dxd) {
             real *dx = dxd + (size_t)i * C + c0;
-            rv_store(dx, rv_load(dx) + ax0);
-            rv_store(dx + RV_LANES, rv_load(dx + RV_LANES) + ax1);
+            if (store) {
+                rv_store(dx, ax0);
+                rv_store(dx + RV_LANES, ax1);
+            } else {
+                rv_store(dx, rv_load(dx) + ax0);
+                rv_store(dx + RV_LANES, rv_load(dx + RV_LANES) + ax1);
+            }
         }
         return;
     }
@@ -207,7 +216,10 @@ static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int
         dyi[c] = ai[c];
     }
     if (dxd)
-        for (int c = 0; c < nb; c++) dxd[(size_t)i * C + c0 + c] += ax[c];
+        for (int c = 0; c < nb; c++) {
+            real *dx = dxd + (size_t)i * C + c0 + c;
+            *dx = store ? ax[c] : *dx + ax[c];
+        }
 }
 
 static void gradient_features_backward(Graph *g, TapeEntry *e) {
@@ -216,11 +228,12 @@ static void gradient_features_backward(Graph *g, TapeEntry *e) {
     Tensor *xd = e->in[0], *Are = e->in[1], *Aim = e->in[2], *f = e->out;
     int V = ctx->nv, C = f->cols, C2 = 2 * C;
     size_t vc = (size_t)V * C;
-    // D = [dgx, dgy, dbre, dbim] per vertex (V, 4C), then dY (V, 2C) and the x_d gradient
+    // D = [dgx, dgy, dbre, dbim] = ds [b_re, b_im, g_x, g_y] per vertex (V, 4C), written
+    // over the saved S (backward runs once); then dY (V, 2C) and the x_d gradient
     // through the sparse part, gathered over the transposed pattern (no scatter).
-    real *D = arena_alloc(&g->arena, sizeof(real) * vc * 4);   // (V, 4C)
+    real *D = a->S;                                            // (V, 4C)
     real *dY = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
-    if (!D || !dY) {
+    if (!dY) {
         graph_fail(g, "gradient_features backward", f, NULL, "out of memory");
         return;
     }
@@ -231,18 +244,20 @@ static void gradient_features_backward(Graph *g, TapeEntry *e) {
         real *Di = D + 4 * o;
         for (int c = 0; c < C; c++) {
             real ds = df[o + c] * (1 - fd[o + c] * fd[o + c]);
-            Di[c] = ds * a->bre[o + c];
-            Di[C + c] = ds * a->bim[o + c];
-            Di[2 * C + c] = ds * a->gx[o + c];
-            Di[3 * C + c] = ds * a->gy[o + c];
+            real gx = Di[c], gy = Di[C + c], bre = Di[2 * C + c], bim = Di[3 * C + c];
+            Di[c] = ds * bre;
+            Di[C + c] = ds * bim;
+            Di[2 * C + c] = ds * gx;
+            Di[3 * C + c] = ds * gy;
         }
     }
     const GradPair *T = &ctx->gradT;
-    real *dxd = xd->requires_grad ? graph_grad(g, xd) : NULL;
+    bool store = false;
+    real *dxd = xd->requires_grad ? graph_grad_store(g, xd, &store) : NULL;
 #pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
     for (int i = 0; i < V; i++)
         for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
-            gf_row_block_bwd(T, D, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, dY, dxd);
+            gf_row_block_bwd(T, D, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, dY, dxd, store);
     real *dre = Are->requires_grad ? graph_grad(g, Are) : NULL;
     real *dim = Aim->requires_grad ? graph_grad(g, Aim) : NULL;
     if (dre || dim) {
