@@ -6,6 +6,8 @@
 #include "autograd/adam.h"
 
 #include <math.h>
+#include <omp.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -80,43 +82,93 @@ double adam_lr_at(const AdamConfig *c, long t) {
 
 double adam_current_lr(const Adam *opt) { return adam_lr_at(&opt->cfg, opt->step); }
 
+// Elements [j0, j1) of one parameter's update, in double (the moments stored in `real`).
+static void adam_update(
+    const AdamConfig *c, double lr, double bc1, double bc2, real *restrict th, const real *restrict gr,
+    real *restrict m, real *restrict v, size_t j0, size_t j1) {
+    double b1 = c->beta1, b2 = c->beta2, wd = c->weight_decay, eps = c->eps;
+    double shrink = c->decoupled ? 1.0 - lr * wd : 1.0, l2 = c->decoupled ? 0.0 : wd;
+    for (size_t j = j0; j < j1; j++) {
+        double x = (double)th[j] * shrink, gj = (double)gr[j] + l2 * (double)th[j];
+        real mj = (real)(b1 * m[j] + (1.0 - b1) * gj);
+        real vj = (real)(b2 * v[j] + (1.0 - b2) * gj * gj);
+        m[j] = mj;
+        v[j] = vj;
+        // Update from the stored (rounded) moments, so a restored state continues exactly.
+        double mh = (double)mj / bc1, vh = (double)vj / bc2;
+        th[j] = (real)(x - lr * mh / (sqrt(vh) + eps));
+    }
+}
+
+// Index of the first non-finite entry of g[j0, j1), or SIZE_MAX (a flag pass that
+// vectorises, then a scan only when something is wrong).
+static size_t first_nonfinite(const real *g, size_t j0, size_t j1) {
+    int bad = 0;
+    for (size_t j = j0; j < j1; j++) bad |= !isfinite(g[j]);
+    if (!bad) return SIZE_MAX;
+    for (size_t j = j0; j < j1; j++)
+        if (!isfinite(g[j])) return j;
+    return SIZE_MAX;
+}
+
+// Below this many scalars in all the parameters the update runs on one thread.
+#define ADAM_PARALLEL_MIN 65536
+
 int adam_step(Adam *opt) {
     dfm_error_clear(&opt->err);
-    for (int i = 0; i < opt->n; i++) {
-        const Tensor *p = opt->params->items[i];
-        size_t k = tensor_numel(p);
-        for (size_t j = 0; j < k; j++)
-            if (!isfinite(p->grad[j]))
-                return dfm_error_set(&opt->err, "adam: gradient of %s (%dx%d) contains %s at "
-                                     "(%d,%d); no parameter was updated (step %ld)",
-                                     p->name ? p->name : "?", p->rows, p->cols,
-                                     isnan(p->grad[j]) ? "NaN" : "Inf", (int)(j / p->cols),
-                                     (int)(j % p->cols), opt->step + 1);
-    }
+    // All parameters as one flat range [0, total) split evenly between the threads, so
+    // the many small tensors and the few large ones share the work alike. Elementwise:
+    // the same bits for any thread count.
+    size_t total = 0;
+    for (int i = 0; i < opt->n; i++) total += tensor_numel(opt->params->items[i]);
     const AdamConfig *c = &opt->cfg;
     double lr = adam_current_lr(opt);
     long t = opt->step + 1;
     double bc1 = 1.0 - pow(c->beta1, (double)t), bc2 = 1.0 - pow(c->beta2, (double)t);
-    double b1 = c->beta1, b2 = c->beta2, wd = c->weight_decay;
-    for (int i = 0; i < opt->n; i++) {
-        Tensor *p = opt->params->items[i];
-        long k = (long)tensor_numel(p);
-        real *th = p->data, *gr = p->grad, *m = opt->m[i], *v = opt->v[i];
-#pragma omp parallel for if (k >= 262144) schedule(static)
-        for (long j = 0; j < k; j++) {
-            double x = th[j], gj = gr[j];
-            if (c->decoupled)
-                x *= 1.0 - lr * wd;
-            else
-                gj += wd * x;
-            double mj = b1 * m[j] + (1.0 - b1) * gj;
-            double vj = b2 * v[j] + (1.0 - b2) * gj * gj;
-            m[j] = (real)mj;
-            v[j] = (real)vj;
-            // Update from the stored (rounded) moments, so a restored state continues exactly.
-            double mh = (double)m[j] / bc1, vh = (double)v[j] / bc2;
-            th[j] = (real)(x - lr * mh / (sqrt(vh) + c->eps));
+    int nt = total < ADAM_PARALLEL_MIN ? 1 : omp_get_max_threads();
+    if (nt > 64) nt = 64;
+    size_t first_bad[64];
+    const ParamSet *ps = opt->params;
+#pragma omp parallel num_threads(nt)
+    {
+        int th = omp_get_thread_num(), T = omp_get_num_threads();
+        size_t lo = total * (size_t)th / (size_t)T, hi = total * (size_t)(th + 1) / (size_t)T;
+        // Pass 1: every gradient finite? (nothing is updated otherwise)
+        size_t bad = SIZE_MAX, off = 0;
+        for (int i = 0; i < opt->n && off < hi && bad == SIZE_MAX; i++) {
+            const Tensor *p = ps->items[i];
+            size_t k = tensor_numel(p), j0 = lo > off ? lo - off : 0, j1 = hi - off < k ? hi - off : k;
+            if (j0 < j1) {
+                size_t j = first_nonfinite(p->grad, j0, j1);
+                if (j != SIZE_MAX) bad = off + j;
+            }
+            off += k;
         }
+        first_bad[th] = bad;
+#pragma omp barrier
+        int ok = 1;
+        for (int q = 0; q < T; q++) ok = ok && first_bad[q] == SIZE_MAX;
+        // Pass 2: the update
+        off = 0;
+        for (int i = 0; ok && i < opt->n && off < hi; i++) {
+            Tensor *p = ps->items[i];
+            size_t k = tensor_numel(p), j0 = lo > off ? lo - off : 0, j1 = hi - off < k ? hi - off : k;
+            if (j0 < j1) adam_update(c, lr, bc1, bc2, p->data, p->grad, opt->m[i], opt->v[i], j0, j1);
+            off += k;
+        }
+        if (th == 0) nt = T;
+    }
+    for (int q = 0; q < nt; q++) {
+        if (first_bad[q] == SIZE_MAX) continue;
+        size_t g = first_bad[q];  // the lowest thread with a bad entry holds the first one
+        int i = 0;
+        while (g >= tensor_numel(ps->items[i])) g -= tensor_numel(ps->items[i++]);
+        const Tensor *p = ps->items[i];
+        return dfm_error_set(&opt->err, "adam: gradient of %s (%dx%d) contains %s at "
+                             "(%d,%d); no parameter was updated (step %ld)",
+                             p->name ? p->name : "?", p->rows, p->cols,
+                             isnan(p->grad[g]) ? "NaN" : "Inf", (int)(g / p->cols),
+                             (int)(g % p->cols), opt->step + 1);
     }
     opt->step = t;
     return 0;
