@@ -35,6 +35,7 @@ static const char *const MASK_NAMES[] = {"laplacian", "resolvent"};
 static const char *const LOSS_NAMES[] = {"unsupervised", "supervised"};
 static const char *const OPTIM_NAMES[] = {"adam", "adamw"};
 static const char *const SCHED_NAMES[] = {"constant", "step", "cosine"};
+static const char *const AXIS_NAMES[] = {"any", "x", "y", "z"};
 
 #define OFF(member) offsetof(DfmConfig, member)
 #define NUM(sec, key, kind, member, lo, hi) {sec, key, kind, OFF(member), lo, hi, NULL, 0}
@@ -88,6 +89,7 @@ static const Field FIELDS[] = {
     NUM("train", "log_every", K_INT, train.log_every, 1, 1e9),
     STR("train", "out_dir", train.out_dir),
     BOOLF("train", "augment", train.augment),
+    ENUM("train", "augment_axis", train.augment_axis, AXIS_NAMES),
     NUM("eval", "zoomout", K_KRANGE, eval.zoomout_k0, 2, 1024),
 };
 #define N_FIELDS (int)(sizeof FIELDS / sizeof FIELDS[0])
@@ -146,6 +148,7 @@ void config_defaults(DfmConfig *c) {
     c->train.threads = 0;
     c->train.log_every = 50;
     c->train.augment = true;
+    c->train.augment_axis = CFG_AXIS_ANY;
 }
 
 // ---------------------------------------------------------------- typed values

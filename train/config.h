@@ -13,7 +13,8 @@
 //   fmap:   k, mu, mask, both_directions
 //   loss:   type, w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
-//   train:  steps, epochs, checkpoint_every, seed, threads, log_every, out_dir, augment
+//   train:  steps, epochs, checkpoint_every, seed, threads, log_every, out_dir, augment,
+//           augment_axis
 //   eval:   zoomout ("K0:K1" or "")
 #ifndef DFM_TRAIN_CONFIG_H
 #define DFM_TRAIN_CONFIG_H
@@ -28,6 +29,7 @@
 
 typedef enum CfgInput { CFG_INPUT_XYZ, CFG_INPUT_HKS, CFG_INPUT_WKS } CfgInput;
 typedef enum CfgMask { CFG_MASK_LAPLACIAN, CFG_MASK_RESOLVENT } CfgMask;
+typedef enum CfgAxis { CFG_AXIS_ANY, CFG_AXIS_X, CFG_AXIS_Y, CFG_AXIS_Z } CfgAxis;
 typedef enum CfgLoss { CFG_LOSS_UNSUPERVISED, CFG_LOSS_SUPERVISED } CfgLoss;
 typedef enum CfgOptim { CFG_OPTIM_ADAM, CFG_OPTIM_ADAMW } CfgOptim;
 typedef enum CfgSchedule { CFG_SCHED_CONSTANT, CFG_SCHED_STEP, CFG_SCHED_COSINE } CfgSchedule;
@@ -80,6 +82,8 @@ typedef struct DfmConfig {
         int log_every;         // steps between plain log lines when not on a TTY
         char out_dir[DFM_CFG_STR];  // run directory ("" = runs/<config name>)
         bool augment;          // random rotation per shape per step (xyz input)
+        int augment_axis;      // CfgAxis: any (uniform in SO(3)) or about one axis only (the up axis
+                               // of upright data keeps "up" and varies the heading)
     } train;
     struct {
         int zoomout_k0, zoomout_k1;  // 0, 0 = no ZoomOut

@@ -117,6 +117,21 @@ Tensor *pipeline_forward(Graph *g, DiffusionNet *net, const ShapeData *sd, const
     return ag_matmul(g, em, f, 1, 0);  // (k, P) = (diag(M) Φ_k)ᵀ F
 }
 
+// A random rotation R (3, 3) row-major: uniform in SO(3) (CFG_AXIS_ANY), or about one
+// coordinate axis by a uniform angle.
+static void random_rotation(double *R, int axis, Rng *rng) {
+    if (axis == CFG_AXIS_ANY) {
+        random_rotation_so3(R, rng);
+        return;
+    }
+    int a = axis - CFG_AXIS_X, b = (a + 1) % 3, c = (a + 2) % 3;
+    double t = 2 * M_PI * rng_uniform(rng), ct = cos(t), st = sin(t);
+    memset(R, 0, 9 * sizeof *R);
+    R[3 * a + a] = 1;
+    R[3 * b + b] = ct, R[3 * b + c] = -st;
+    R[3 * c + b] = st, R[3 * c + c] = ct;
+}
+
 // Coupling of both maps with the features' soft point maps (coupling.h), on a fresh vertex
 // sample of each shape (drawn from data_rng, kept in the arena for backward):
 //     L(C_xy; F_x → F_y) + L(C_yx; F_y → F_x).
@@ -144,8 +159,8 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
     double Rx[9], Ry[9];
     bool rot = cfg->train.augment && cfg->model.input == CFG_INPUT_XYZ;
     if (rot) {
-        random_rotation_so3(Rx, data_rng);
-        random_rotation_so3(Ry, data_rng);
+        random_rotation(Rx, cfg->train.augment_axis, data_rng);
+        random_rotation(Ry, cfg->train.augment_axis, data_rng);
     }
     Tensor *fx, *fy;
     Tensor *a = pipeline_forward(g, net, x, rot ? Rx : NULL, &fx);

@@ -2,7 +2,9 @@
 // that agree through the ground truth (smooth functions of each vertex's template
 // parameter), the FM layer + point map src → tgt must have a small geodesic error, and
 // ZoomOut must not break it; the same map with src and tgt swapped in the descriptors
-// must be much worse (so a direction mix-up cannot pass).
+// must be much worse (so a direction mix-up cannot pass). And unsupervised training
+// steps with the coupling term alone (loss.w_couple, coupling.h) lower it on a demo pair
+// and repeat bit for bit from the same seeds.
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -119,7 +121,77 @@ static void test_directions(void **state) {
     assert_int_equal(system(cmd), 0);
 }
 
+// Runs `steps` coupling-only training steps on demo shapes 0 → 2 of a small network; returns
+// the coupling value of the first and last step and the last total.
+static void coupling_steps(const char *dir, int steps, double *first, double *last, double *total) {
+    char cache[160];
+    snprintf(cache, sizeof cache, "%s/cache", dir);
+    DfmConfig cfg;
+    config_defaults(&cfg);
+    cfg.model.k_eig = 40, cfg.model.width = 16, cfg.model.n_blocks = 1, cfg.model.mlp_hidden = 16;
+    cfg.model.out_features = 16, cfg.model.dropout = 0;
+    cfg.fmap.k = 20;
+    cfg.loss.w_bij = cfg.loss.w_orth = cfg.loss.w_lap = cfg.loss.w_pre = 0;
+    cfg.loss.w_couple = 1, cfg.loss.couple_samples = 300, cfg.loss.tau = 0.07;
+    DfmError err = {0};
+    Dataset ds;
+    OpsProviderCtx pctx;
+    OpsProvider prov;
+    ops_provider_init(&prov, &pctx, cache);
+    int which[2] = {0, 2};
+    if (dataset_open(&ds, dir, "train.txt", "test.txt", &err) || dataset_load(&ds, which, 2, true, &err))
+        fail_msg("%s", err.msg);
+    ShapeData x, y;
+    if (pipeline_shape_prepare(&x, &ds, 0, &cfg, &prov, &err) || pipeline_shape_prepare(&y, &ds, 2, &cfg, &prov, &err))
+        fail_msg("%s", err.msg);
+    DiffusionNet net;
+    if (diffusion_net_init(&net, pipeline_net_config(&cfg), pipeline_input_channels(&cfg), 5, &err)) fail_msg("%s", err.msg);
+    AdamConfig ac = adam_default_config();
+    ac.lr = 1e-2;
+    Adam opt;
+    assert_int_equal(adam_init(&opt, &net.params, ac), 0);
+    Graph g;
+    graph_init(&g, 0, 7);
+    Rng rng;
+    rng_seed(&rng, 3);
+    for (int s = 0; s < steps; s++) {
+        PipelineStep r;
+        if (pipeline_train_step(&g, &net, &opt, &cfg, &x, &y, &rng, &r, &err)) fail_msg("%s", err.msg);
+        assert_true(isfinite(r.couple) && r.couple > 0);
+        assert_true(r.bij == 0 && r.orth == 0 && r.desc == 0);
+        if (s == 0) *first = r.couple;
+        *last = r.couple, *total = r.total;
+    }
+    graph_free(&g);
+    adam_free(&opt);
+    diffusion_net_free(&net);
+    pipeline_shape_release(&x, &prov);
+    pipeline_shape_release(&y, &prov);
+    dataset_free(&ds, &prov);
+}
+
+static void test_coupling_training(void **state) {
+    (void)state;
+    char dir[128];
+    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_couple_%d", (int)getpid());
+    DemoDataOptions opt = demo_data_default_options();
+    opt.n_shapes = 3;
+    opt.n_train = 2;
+    DfmError err = {0};
+    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    int steps = getenv("DFM_SANITIZER") ? 15 : 60;
+    double f1, l1, t1, f2, l2, t2;
+    coupling_steps(dir, steps, &f1, &l1, &t1);
+    coupling_steps(dir, steps, &f2, &l2, &t2);
+    print_message("coupling-only training, %d steps: %.4g -> %.4g\n", steps, f1, l1);
+    assert_true(l1 < 0.9 * f1);  // a wrong gradient sign would raise it
+    assert_true(f1 == f2 && l1 == l2 && t1 == t2);  // same seeds, same numbers
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
 int main(void) {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_directions)};
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_directions), cmocka_unit_test(test_coupling_training)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
