@@ -88,6 +88,8 @@ typedef struct AxiomaticShapeParams {
     int wks_k;       // eigenpairs the WKS uses (pyFM: the FM size)
     int descr_step;  // keep every descr_step-th WKS energy (pyFM subsample_step: 5)
     int ops_k;       // > 0: also precompute the FM operators (AxiomaticOps) at this k
+    int nn_clusters; // clusters of the vertices in Φ[:, :k_eig] for ZoomOut's warm search, built
+                     // once per shape (0: V/20; < 0: none, then ZoomOut builds its own per run)
 } AxiomaticShapeParams;
 
 AxiomaticShapeParams fmap_axiomatic_shape_defaults(void);
@@ -103,6 +105,7 @@ typedef struct AxiomaticShape {
     int p;              // descriptors kept
     double *descr;      // (V, p) WKS
     AxiomaticOps ops;   // FM operators at k = ops_k (zeroed when ops_k = 0)
+    FmapNNClusters clusters;  // of the vertices, for ZoomOut on this shape as target (zeroed if none)
     double ms_total;    // time to prepare (read + Laplacian + eigs + WKS [+ operators]), ms
 } AxiomaticShape;
 
@@ -127,7 +130,8 @@ typedef struct AxiomaticTimes {
 // The point map src → tgt: p2p_st[v] = vertex of tgt matched to vertex v of src.
 // Internally x = tgt, y = src: C_{tgt→src} is fitted (C A_tgt ≈ A_src) and its point map sends
 // each src vertex to a tgt vertex (pointmap.h).
-// Uses the shapes' precomputed operators when they were built at k = fp->k.
+// Uses the shapes' precomputed operators when they were built at k = fp->k, and tgt's
+// clusters for ZoomOut (unless zo sets its own clusters, brute force or another n_clusters).
 // Inputs:  zo NULL: no ZoomOut; else its k_init must equal fp->k.
 // Outputs: p2p_st (V_src); p2p_st_fm (V_src) the map before ZoomOut, or NULL; times or NULL.
 int fmap_axiomatic_match(int *p2p_st, int *p2p_st_fm, const AxiomaticShape *src, const AxiomaticShape *tgt,

@@ -20,6 +20,7 @@ void fmap_axiomatic_shape_free(AxiomaticShape *s) {
     if (!s) return;
     mesh_free(&s->mesh);
     fmap_axiomatic_ops_free(&s->ops);
+    fmap_nn_clusters_free(&s->clusters);
     free(s->mass), free(s->evals), free(s->evecs), free(s->descr);
     memset(s, 0, sizeof *s);
 }
@@ -73,6 +74,12 @@ static int prepare(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char
         }
         FmapBasis b = fmap_axiomatic_basis(s);
         if (fmap_axiomatic_ops_build(&s->ops, &b, s->descr, s->p, sp->ops_k, &s->mesh, err)) goto done;
+    }
+    if (sp->nn_clusters >= 0) {
+        int m = sp->nn_clusters > 0 ? sp->nn_clusters : nv / 20;
+        if (m < 1) m = 1;
+        if (m > nv) m = nv;
+        if (fmap_nn_clusters_build(&s->clusters, s->evecs, nv, k, k, m, err)) goto done;
     }
     rc = 0;
 done:
@@ -141,7 +148,11 @@ int fmap_axiomatic_match(int *p2p_st, int *p2p_st_fm, const AxiomaticShape *src,
         t0 = dfm_now_ms();
         FmapBasis bz = by;
         if (fp->zoomout_lstsq) bz.mass = NULL;
-        rc = fmap_zoomout_continue(NULL, p2p_st, c, p2p_fm, &bx, &bz, zo, err);
+        ZoomOutParams z = *zo;
+        if (!z.brute_force && !z.clusters_x && tgt->clusters.n == tgt->nv &&
+            (z.n_clusters == 0 || z.n_clusters == tgt->clusters.m))
+            z.clusters_x = &tgt->clusters;
+        rc = fmap_zoomout_continue(NULL, p2p_st, c, p2p_fm, &bx, &bz, &z, err);
         tm.zoomout_ms = dfm_now_ms() - t0;
     }
     if (p2p_fm != p2p_st_fm && p2p_fm != p2p_st) free(p2p_fm);

@@ -13,23 +13,39 @@
 // the GEMM that writes it and the argmin pass that reads it.
 enum { NN_BQ = 128, NN_BR = 512 };
 
-// Exact double squared distance between two rows: the one definition both searches rank
-// by (eight partial sums, so that the compiler keeps them in two vector registers instead
-// of one serial chain of additions).
-static double row_dist2(const double *a, const double *b, int dim) {
-    double s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+// Exact double squared distance between two rows, the one definition both searches rank by,
+// or a value > limit as soon as a partial sum exceeds limit: the partial sums only grow
+// (adding squares; rounding is monotone), so a result > limit means the full distance is
+// > limit too, and a result ≤ limit is the full distance itself (same sums, same order).
+// Eight partial sums in two 4-wide vectors (GCC/Clang vector extension), combined as
+// ((s0+s4)+(s1+s5))+((s2+s6)+(s3+s7)); the bound is checked every 16 coordinates.
+typedef double v4d __attribute__((vector_size(32)));
+static inline v4d load4(const double *p) {
+    v4d v;
+    memcpy(&v, p, sizeof v);
+    return v;
+}
+static inline double combine(v4d lo, v4d hi) {
+    v4d t = lo + hi;
+    return (t[0] + t[1]) + (t[2] + t[3]);
+}
+static inline double row_dist2_bounded(const double *a, const double *b, int dim, double limit) {
+    v4d lo = {0, 0, 0, 0}, hi = {0, 0, 0, 0};
     int t = 0;
-    for (; t + 8 <= dim; t += 8)
-        for (int u = 0; u < 8; u++) {
-            double d = a[t + u] - b[t + u];
-            s[u] += d * d;
-        }
+    for (; t + 8 <= dim; t += 8) {
+        v4d d0 = load4(a + t) - load4(b + t), d1 = load4(a + t + 4) - load4(b + t + 4);
+        lo += d0 * d0;
+        hi += d1 * d1;
+        if ((t & 15) == 8 && combine(lo, hi) > limit) return combine(lo, hi);
+    }
     for (int u = 0; t < dim; t++, u++) {
         double d = a[t] - b[t];
-        s[u] += d * d;
+        if (u < 4) lo[u] += d * d;
+        else hi[u - 4] += d * d;
     }
-    return ((s[0] + s[4]) + (s[1] + s[5])) + ((s[2] + s[6]) + (s[3] + s[7]));
+    return combine(lo, hi);
 }
+static double row_dist2(const double *a, const double *b, int dim) { return row_dist2_bounded(a, b, dim, INFINITY); }
 
 int fmap_nn_search(int *nn, double *dist2, const double *query, int nq, int ldq,
                    const double *ref, int nr, int ldr, int dim, DfmError *err) {
@@ -252,7 +268,8 @@ int fmap_nn_clusters_build(FmapNNClusters *cl, const double *pts, int n, int ld,
         double far = -1.0;
         int next = 0;
         for (int v = 0; v < n; v++) {
-            double d = row_dist2(pts + (size_t)v * ld, sp, dim);
+            // Only a distance below the current one matters (early exit: same labels).
+            double d = row_dist2_bounded(pts + (size_t)v * ld, sp, dim, i == 0 ? INFINITY : mind[v]);
             if (i == 0 || d < mind[v]) mind[v] = d, cl->label[v] = i;
             if (mind[v] > far) far = mind[v], next = v;
         }
@@ -276,6 +293,8 @@ int fmap_nn_clusters_build(FmapNNClusters *cl, const double *pts, int n, int ld,
     return 0;
 }
 
+enum { NN_WARM_BQ = 64 };  // queries per block: one sgemm of their centroid scores
+
 int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const double *ref, int nr, int ldr,
                         int dim, const FmapNNClusters *cl, const int *guess, FmapNNWarmStats *stats,
                         DfmError *err) {
@@ -290,103 +309,146 @@ int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const dou
     for (int i = 0; i < nq; i++)
         if (guess[i] < 0 || guess[i] >= nr)
             return dfm_error_set(err, "fmap_nn_search_warm: guess %d is %d, outside [0, %d)", i, guess[i], nr);
-    const int m = cl->m;
-    double *cen = calloc((size_t)m * dim, sizeof(double));  // (m, dim) centroids
-    double *rad = malloc(sizeof(double) * (size_t)m);       // (m) radius of each cluster
-    double *drc = malloc(sizeof(double) * (size_t)nr);      // (nr) ‖r − c‖, in cluster order
-    double *cc = malloc(sizeof(double) * (size_t)m * m);    // (m, m) centroid distances
-    if (!cen || !rad || !drc || !cc) {
-        free(cen), free(rad), free(drc), free(cc);
+    for (int j = 0; j < nr; j++) {
+        double s = 0.0;
+        for (int u = 0; u < dim; u++) s += ref[(size_t)j * ldr + u] * ref[(size_t)j * ldr + u];
+        if (!isfinite(s))
+            return dfm_error_set(err, "fmap_nn_search_warm: reference row %d is not finite (NaN/Inf in the embedding)", j);
+    }
+    for (int i = 0; i < nq; i++) {
+        double s = 0.0;
+        for (int u = 0; u < dim; u++) s += query[(size_t)i * ldq + u] * query[(size_t)i * ldq + u];
+        if (!isfinite(s))
+            return dfm_error_set(err, "fmap_nn_search_warm: query row %d is not finite (NaN/Inf in the embedding)", i);
+    }
+    const int m = cl->m, da = dim + 1;
+    double *cen = calloc((size_t)m * dim, sizeof(double));   // (m, dim) centroids
+    double *rad = malloc(sizeof(double) * (size_t)m);        // (m) radius of each cluster
+    double *drc = malloc(sizeof(double) * (size_t)nr);       // (nr) ‖r − c‖, in cluster order
+    double *rs = malloc(sizeof(double) * (size_t)nr * dim);  // (nr, dim) the rows in cluster order
+    float *cf = malloc(sizeof(float) * (size_t)m * da);      // (m, dim + 1) [−2c, ‖c‖²]
+    int *qord = malloc(sizeof(int) * (size_t)nq);            // (nq) queries by their guess's cluster
+    int *qfill = calloc((size_t)m + 1, sizeof(int));         // (m + 1) counting-sort offsets
+    if (!cen || !rad || !drc || !rs || !cf || !qord || !qfill) {
+        free(cen), free(rad), free(drc), free(rs), free(cf), free(qord), free(qfill);
         return dfm_error_set(err, "fmap_nn_search_warm: out of memory (m=%d, dim=%d)", m, dim);
     }
-    double rmax = 0.0;
-    int bad = -1;
-    for (int j = 0; j < nr && bad < 0; j++) {
-        double s = 0.0;
-        const double *r = ref + (size_t)j * ldr;
-        for (int u = 0; u < dim; u++) s += r[u] * r[u];
-        if (!isfinite(s)) bad = j;
-        rmax = s > rmax ? s : rmax;
-    }
-    if (bad >= 0) {
-        free(cen), free(rad), free(drc), free(cc);
-        return dfm_error_set(err, "fmap_nn_search_warm: reference row %d is not finite (NaN/Inf in the embedding)", bad);
-    }
+    double rmax2 = 0.0, cmax2 = 0.0;
     for (int c = 0; c < m; c++) {
         double *ce = cen + (size_t)c * dim;
         const int s0 = cl->start[c], s1 = cl->start[c + 1];
         for (int t = s0; t < s1; t++) {
             const double *r = ref + (size_t)cl->order[t] * ldr;
-            for (int u = 0; u < dim; u++) ce[u] += r[u];
+            double *rt = rs + (size_t)t * dim;
+            double n2 = 0.0;
+            for (int u = 0; u < dim; u++) rt[u] = r[u], ce[u] += r[u], n2 += r[u] * r[u];
+            rmax2 = n2 > rmax2 ? n2 : rmax2;
         }
         if (s1 > s0)
             for (int u = 0; u < dim; u++) ce[u] /= (double)(s1 - s0);
-        double rc = 0.0;
+        double rc = 0.0, c2 = 0.0;
         for (int t = s0; t < s1; t++) {
-            drc[t] = sqrt(row_dist2(ref + (size_t)cl->order[t] * ldr, ce, dim));
+            drc[t] = sqrt(row_dist2(rs + (size_t)t * dim, ce, dim));
             rc = drc[t] > rc ? drc[t] : rc;
         }
         rad[c] = rc;
+        for (int u = 0; u < dim; u++) cf[(size_t)c * da + u] = (float)(-2.0 * ce[u]), c2 += ce[u] * ce[u];
+        cf[(size_t)c * da + dim] = (float)c2;
+        cmax2 = c2 > cmax2 ? c2 : cmax2;
     }
-    rmax = sqrt(rmax);
-    for (int a = 0; a < m; a++) {
-        cc[(size_t)a * m + a] = 0.0;
-        for (int b = a + 1; b < m; b++) {
-            double d = sqrt(row_dist2(cen + (size_t)a * dim, cen + (size_t)b * dim, dim));
-            cc[(size_t)a * m + b] = cc[(size_t)b * m + a] = d;
-        }
-    }
-    int bad_q = -1;
+    const double rmax = sqrt(rmax2), cmax = sqrt(cmax2);
+    // Queries whose guesses share a cluster visit nearly the same candidates: run them
+    // together (cache reuse, and one score GEMM per block). No result depends on the order.
+    for (int i = 0; i < nq; i++) qfill[cl->label[guess[i]] + 1]++;
+    for (int c = 0; c < m; c++) qfill[c + 1] += qfill[c];
+    for (int i = 0; i < nq; i++) qord[qfill[cl->label[guess[i]]]++] = i;
+    const double u_f = (double)FLT_EPSILON * 0.5;
+    const int nblocks = (nq + NN_WARM_BQ - 1) / NN_WARM_BQ;
     long long n_rows = 0, n_clusters = 0;
-#pragma omp parallel for schedule(dynamic, 32) reduction(+ : n_rows, n_clusters)
-    for (int i = 0; i < nq; i++) {
-        const double *q = query + (size_t)i * ldq;
-        double qn2 = 0.0;
-        for (int u = 0; u < dim; u++) qn2 += q[u] * q[u];
-        if (!isfinite(qn2)) {
-#pragma omp critical(fmap_nn_warm_bad)
-            if (bad_q < 0 || i < bad_q) bad_q = i;
-            continue;
+    int failed = 0;
+#pragma omp parallel reduction(+ : n_rows, n_clusters)
+    {
+        float *qt = malloc(sizeof(float) * NN_WARM_BQ * da);  // (BQ, dim + 1) [q, 1]
+        float *st = malloc(sizeof(float) * NN_WARM_BQ * m);   // (BQ, m) ‖c‖² − 2 q·c
+        int *cand = malloc(sizeof(int) * (size_t)m);          // (m) candidate clusters of a query
+        if (!qt || !st || !cand) {
+#pragma omp atomic write
+            failed = 1;
         }
-        // Slack on every bound: far above the rounding error of a square root of a sum of
-        // dim squares of numbers below ‖q‖ + 2·max‖r‖ (relative ~dim·1e-16).
-        const double tol = 1e-9 * (sqrt(qn2) + 2.0 * rmax);
-        int bj = guess[i];
-        double best = row_dist2(q, ref + (size_t)bj * ldr, dim);
-        double ub = sqrt(best) + tol;
-        const int g = cl->label[bj];
-        const double dqg = sqrt(row_dist2(q, cen + (size_t)g * dim, dim));
-        const double *ccg = cc + (size_t)g * m;
-        long long rows = 1, clus = 1;
-        // The guess's own cluster first (it tightens the bound most), then every other one
-        // that the bounds cannot exclude.
-        for (int step = -1; step < m; step++) {
-            const int c = step < 0 ? g : step;
-            double dqc = dqg;
-            if (step >= 0) {
-                if (c == g) continue;
-                if (ccg[c] - dqg - rad[c] > ub) continue;  // ‖q − c‖ ≥ ‖c − g‖ − ‖q − g‖
-                dqc = sqrt(row_dist2(q, cen + (size_t)c * dim, dim));
-                clus++;
-                if (dqc - rad[c] > ub) continue;  // every member is at least this far
+#pragma omp for schedule(dynamic, 1)
+        for (int blk = 0; blk < nblocks; blk++) {
+            if (!qt || !st || !cand) continue;
+            const int b0 = blk * NN_WARM_BQ, bq = nq - b0 < NN_WARM_BQ ? nq - b0 : NN_WARM_BQ;
+            for (int r = 0; r < bq; r++) {
+                const double *q = query + (size_t)qord[b0 + r] * ldq;
+                for (int u = 0; u < dim; u++) qt[(size_t)r * da + u] = (float)q[u];
+                qt[(size_t)r * da + dim] = 1.0f;
             }
-            for (int t = cl->start[c]; t < cl->start[c + 1]; t++) {
-                if (fabs(dqc - drc[t]) > ub) continue;  // ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|
-                const int j = cl->order[t];
-                double d = row_dist2(q, ref + (size_t)j * ldr, dim);
-                rows++;
-                if (d < best || (d == best && j < bj)) {
-                    best = d, bj = j;
-                    ub = sqrt(best) + tol;
+            // Float lower bounds on every centroid distance of the block: st = Q Cᵀ (bq, m).
+            cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, bq, m, da, 1.0f, qt, da, cf, da, 0.0f, st, m);
+            for (int r = 0; r < bq; r++) {
+                const int i = qord[b0 + r];
+                const double *q = query + (size_t)i * ldq;
+                double qn2 = 0.0;
+                for (int u = 0; u < dim; u++) qn2 += q[u] * q[u];
+                const double qn = sqrt(qn2);
+                // Slack on the exact bounds: far above the rounding error of a square root of
+                // a sum of dim squares of numbers below ‖q‖ + 2·max‖r‖ (relative ~dim·1e-16).
+                const double tol = 1e-9 * (qn + 2.0 * rmax);
+                // Rounding bound of a float score (as in fmap_nn_search): the exact ‖q − c‖²
+                // is at least st + ‖q‖² − e.
+                const double e = 1.5 * u_f * ((2.0 * dim + 6.0) * qn * cmax + (dim + 2.0) * cmax2);
+                const float *sr = st + (size_t)r * m;
+                int bj = guess[i];
+                double best = row_dist2(q, ref + (size_t)bj * ldr, dim);
+                double ub = sqrt(best) + tol;
+                const int g = cl->label[bj];
+                long long rows = 1, clus = 0;
+                // The guess's own cluster first: it tightens the bound most.
+                const double dqg = sqrt(row_dist2(q, cen + (size_t)g * dim, dim));
+                for (int t = cl->start[g]; t < cl->start[g + 1]; t++) {
+                    if (fabs(dqg - drc[t]) > ub) continue;  // ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|
+                    const int j = cl->order[t];
+                    double d = row_dist2_bounded(q, rs + (size_t)t * dim, dim, best);
+                    rows++;
+                    if (d < best || (d == best && j < bj)) best = d, bj = j, ub = sqrt(best) + tol;
                 }
+                // Candidate clusters: every member is at least ‖q − c‖ − ρ_c away, so keep c
+                // only if the float lower bound st + ‖q‖² − e ≤ (ub + ρ_c)². One vectorisable
+                // pass with the bound of now (it only shrinks later, so this is a superset).
+                // (In double: the float score's error is in e; the rest rounds ~1e-16·‖q‖²,
+                // far below the slack tol puts into ub.)
+                int nc = 0;
+                const double off = qn2 - e;
+                for (int c = 0; c < m; c++) {
+                    const double lim = (ub + rad[c]) * (ub + rad[c]);
+                    cand[nc] = c;
+                    nc += (double)sr[c] + off <= lim;
+                }
+                for (int a = 0; a < nc; a++) {
+                    const int c = cand[a];
+                    if (c == g) continue;
+                    const double lim = (ub + rad[c]) * (ub + rad[c]);
+                    const double d2 = row_dist2_bounded(q, cen + (size_t)c * dim, dim, lim);
+                    clus++;
+                    if (d2 > lim) continue;
+                    const double dqc = sqrt(d2);
+                    for (int t = cl->start[c]; t < cl->start[c + 1]; t++) {
+                        if (fabs(dqc - drc[t]) > ub) continue;
+                        const int j = cl->order[t];
+                        double d = row_dist2_bounded(q, rs + (size_t)t * dim, dim, best);
+                        rows++;
+                        if (d < best || (d == best && j < bj)) best = d, bj = j, ub = sqrt(best) + tol;
+                    }
+                }
+                nn[i] = bj;
+                n_rows += rows, n_clusters += clus;
             }
         }
-        nn[i] = bj;
-        n_rows += rows, n_clusters += clus;
+        free(qt), free(st), free(cand);
     }
-    free(cen), free(rad), free(drc), free(cc);
-    if (bad_q >= 0)
-        return dfm_error_set(err, "fmap_nn_search_warm: query row %d is not finite (NaN/Inf in the embedding)", bad_q);
+    free(cen), free(rad), free(drc), free(rs), free(cf), free(qord), free(qfill);
+    if (failed) return dfm_error_set(err, "fmap_nn_search_warm: out of memory for the score tiles");
     if (stats) stats->rows = n_rows, stats->clusters = n_clusters;
     return 0;
 }
