@@ -50,6 +50,12 @@ static double median(double *v, int n) {
     return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+static double vmin(const double *v, int n) {
+    double m = v[0];
+    for (int i = 1; i < n; i++) m = v[i] < m ? v[i] : m;
+    return m;
+}
+
 static int build_ctx(ShapeCtx *ctx, Mesh *m, int K, DfmError *err) {
     int V = m->nv, rc = -1;
     SparseD L = {0}, gx = {0}, gy = {0};
@@ -291,10 +297,13 @@ __attribute__((noinline)) static void profile_ops(DiffusionNet *net, const Shape
                 tot_b[r] = t4 - t2;
             }
         }
-        printf("threads=%d: medians of %d (ms, summed over blocks)   forward   backward\n", threads, reps);
+        printf("threads=%d: ms summed over blocks, median (min) of %d   forward          backward\n", threads,
+               reps);
         for (int k = 0; k < PK_N; k++)
-            printf("  %-20s %8.2f %8.2f\n", PK_NAME[k], median(tf[k], reps), median(tb[k], reps));
-        printf("  %-20s %8.2f %8.2f\n", "total", median(tot_f, reps), median(tot_b, reps));
+            printf("  %-20s %8.2f (%6.2f) %8.2f (%6.2f)\n", PK_NAME[k], median(tf[k], reps), vmin(tf[k], reps),
+                   median(tb[k], reps), vmin(tb[k], reps));
+        printf("  %-20s %8.2f (%6.2f) %8.2f (%6.2f)\n", "total", median(tot_f, reps), vmin(tot_f, reps),
+               median(tot_b, reps), vmin(tot_b, reps));
     }
     printf("arena peak %.1f MB\n", g.arena.peak / 1048576.0);
     graph_free(&g);

@@ -1,13 +1,13 @@
-// matmul: C = op(A) op(B) through BLAS gemm; backward is two more gemms accumulating
-// into the input gradients (beta = 1), so it costs what the raw BLAS calls cost.
+// matmul: C = op(A) op(B) through BLAS gemm (split between the threads, gemm_mt.h);
+// backward is two more gemms into the input gradients, so it costs what the raw BLAS
+// calls cost.
+#include "autograd/gemm_mt.h"
 #include "autograd/ops_internal.h"
-
-#define TR(t) ((t) ? CblasTrans : CblasNoTrans)
 
 // C (m, n) = alpha op(A) op(B) + beta C, all row-major, A and B stored as given.
 static void gemm(int ta, int tb, int m, int n, int k, const real *a, int lda, const real *b,
                  int ldb, real beta, real *c) {
-    real_gemm(CblasRowMajor, TR(ta), TR(tb), m, n, k, (real)1, a, lda, b, ldb, beta, c, n);
+    real_gemm_mt(ta, tb, m, n, k, (real)1, a, lda, b, ldb, beta, c, n);
 }
 
 Tensor *ag_matmul(Graph *g, Tensor *a, Tensor *b, int ta, int tb) {

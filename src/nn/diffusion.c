@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "autograd/gemm_mt.h"
 #include "autograd/ops.h"
 
 int diffusion_init(Diffusion *d, ParamSet *ps, const char *prefix, int channels, DfmError *err) {
@@ -62,7 +63,7 @@ Tensor *diffusion_forward(Graph *g, const Diffusion *d, const ShapeCtx *ctx, Ten
     real *coef = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);   // (K, C)
     real *xsd = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);    // (K, C)
     if (!y || !xs || !coef || !xsd) return graph_fail(g, op, x, NULL, "out of memory");
-    real_gemm(CblasRowMajor, CblasTrans, CblasNoTrans, K, C, V, 1, ctx->evecs_mass, K, x->data, C,
+    real_gemm_mt(1, 0, K, C, V, 1, ctx->evecs_mass, K, x->data, C,
               0, xs, C);
     const real *t = d->time->data;
     for (int k = 0; k < K; k++)
@@ -71,7 +72,7 @@ Tensor *diffusion_forward(Graph *g, const Diffusion *d, const ShapeCtx *ctx, Ten
             coef[o] = (real)exp(-(double)ctx->evals[k] * (double)t[c]);
             xsd[o] = coef[o] * xs[o];
         }
-    real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C, K, 1, ctx->evecs, K, xsd, C, 0,
+    real_gemm_mt(0, 0, V, C, K, 1, ctx->evecs, K, xsd, C, 0,
               y->data, C);
     y->requires_grad = x->requires_grad || d->time->requires_grad;
     Tensor *in[2] = {x, d->time};
@@ -95,7 +96,7 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
         graph_fail(g, "diffusion_spectral backward", y, NULL, "out of memory");
         return;
     }
-    real_gemm(CblasRowMajor, CblasTrans, CblasNoTrans, K, C, V, 1, ctx->evecs, K, y->grad, C, 0,
+    real_gemm_mt(1, 0, K, C, V, 1, ctx->evecs, K, y->grad, C, 0,
               dxsd, C);
     if (t->requires_grad) {
         real *dt = graph_grad(g, t);
@@ -113,7 +114,7 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
     real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;
     if (dx) {
         for (size_t o = 0; o < (size_t)K * C; o++) dxsd[o] *= a->coef[o];
-        real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C, K, 1, ctx->evecs_mass, K, dxsd, C,
+        real_gemm_mt(0, 0, V, C, K, 1, ctx->evecs_mass, K, dxsd, C,
                   store ? 0 : 1, dx, C);
     }
 }

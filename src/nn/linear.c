@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "autograd/gemm_mt.h"
 #include "autograd/ops.h"
 #include "nn/fast_math.h"
 
@@ -67,6 +68,10 @@ bool linear_dropout_keep(unsigned long long seed, size_t idx, double p) {
 }
 
 // ---- fused op ----
+// Rows per chunk of the fused kernels: a (chunk, 128) block of y is 192 KB, in L2 while
+// the GEMMs of all parts and the epilogue run over it.
+#define LIN_CHUNK 384
+
 typedef struct LinearAux {
     int n_parts;
     int act;
@@ -104,13 +109,6 @@ Tensor *linear_forward_fused(Graph *g, const Linear *l, Tensor *const *parts, in
     if (!y) return NULL;
     int N = l->out;
     const real *W = l->weight->data;  // (in, out)
-    int r0 = 0;
-    for (int p = 0; p < n_parts; p++) {
-        int c = parts[p]->cols;
-        real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, R, N, c, 1, parts[p]->data, c,
-                  W + (size_t)r0 * N, N, p == 0 ? 0 : 1, y->data, N);
-        r0 += c;
-    }
     unsigned long long seed = dropout_on ? rng_u64(&g->rng) : 0;
     uint32_t lo = (uint32_t)seed, hi = (uint32_t)(seed >> 32), thr = drop_threshold(dropout_p);
     real scale = dropout_on ? (real)(1.0 / (1.0 - dropout_p)) : 1;
@@ -118,23 +116,40 @@ Tensor *linear_forward_fused(Graph *g, const Linear *l, Tensor *const *parts, in
     const real *res = residual ? residual->data : NULL;
     real *yd = y->data;
     int relu = act == ACT_RELU;
-#pragma omp parallel for schedule(static) if ((size_t)R * N > NN_PARALLEL_MIN)
-    for (int i = 0; i < R; i++) {
-        real *row = yd + (size_t)i * N;
-        if (b)
-            for (int j = 0; j < N; j++) row[j] += b[j];
-        if (relu)
-            for (int j = 0; j < N; j++) row[j] = row[j] > 0 ? row[j] : 0;
-        if (dropout_on) {
-            uint32_t base = (uint32_t)((size_t)i * N);
-            for (int j = 0; j < N; j++) {
-                // branch-free so the loop vectorises (AVX2 32-bit multiplies)
-                uint32_t h = drop_hash(lo, hi, base + (uint32_t)j) >> 8;
-                row[j] = row[j] * (keep_factor(h, thr) * scale);
+    // Each thread takes a block of rows and walks it in chunks: the GEMMs of every part
+    // into the chunk of y, then the epilogue while the chunk is still in cache. One
+    // parallel region per layer; single-threaded BLAS inside it (gemm_mt.h).
+    int T = gemm_mt_threads((long)R * N * cin, R, LIN_CHUNK / 4);
+#pragma omp parallel num_threads(T)
+    {
+        int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        int i0 = gemm_mt_split(R, t, nt), i1 = gemm_mt_split(R, t + 1, nt);
+        for (int c0 = i0; c0 < i1; c0 += LIN_CHUNK) {
+            int m = i1 - c0 < LIN_CHUNK ? i1 - c0 : LIN_CHUNK, r0 = 0;
+            for (int p = 0; p < n_parts; p++) {
+                int c = parts[p]->cols;
+                real_gemm_1(0, 0, m, N, c, 1, parts[p]->data + (size_t)c0 * c, c, W + (size_t)r0 * N, N,
+                            p == 0 ? 0 : 1, yd + (size_t)c0 * N, N);
+                r0 += c;
+            }
+            for (int i = c0; i < c0 + m; i++) {
+                real *row = yd + (size_t)i * N;
+                if (b)
+                    for (int j = 0; j < N; j++) row[j] += b[j];
+                if (relu)
+                    for (int j = 0; j < N; j++) row[j] = row[j] > 0 ? row[j] : 0;
+                if (dropout_on) {
+                    uint32_t base = (uint32_t)((size_t)i * N);
+                    for (int j = 0; j < N; j++) {
+                        // branch-free so the loop vectorises (AVX2 32-bit multiplies)
+                        uint32_t h = drop_hash(lo, hi, base + (uint32_t)j) >> 8;
+                        row[j] = row[j] * (keep_factor(h, thr) * scale);
+                    }
+                }
+                if (res)
+                    for (int j = 0; j < N; j++) row[j] += res[(size_t)i * N + j];
             }
         }
-        if (res)
-            for (int j = 0; j < N; j++) row[j] += res[(size_t)i * N + j];
     }
     bool rg = l->weight->requires_grad || (l->bias && l->bias->requires_grad) ||
               (residual && residual->requires_grad);
@@ -163,70 +178,97 @@ static void linear_fused_backward(Graph *g, TapeEntry *e) {
     Tensor *W = e->in[a->n_parts];
     Tensor *bias = a->has_bias ? e->in[a->n_parts + 1] : NULL;
     Tensor *res = a->has_res ? e->in[a->n_parts + 1 + a->has_bias] : NULL;
+    int cin = W->rows;
     const real *dy = y->grad;  // (R, N)
-    // One pass over the rows of dy gives: dpre = d(pre-activation), dy through dropout
-    // and ReLU (dpre = dy without them); the bias gradient's column sums of dpre, as
-    // per-thread partial sums over row ranges added in thread order (deterministic for a
-    // fixed thread count); and the residual's gradient dy.
-    int need_d = a->act == ACT_RELU || a->dropout_on;
-    real *d = need_d ? arena_alloc(&g->arena, sizeof(real) * (size_t)R * N) : NULL;  // (R, N)
-    real *db = bias && bias->requires_grad ? graph_grad(g, bias) : NULL;              // (1, N)
-    bool res_store = false;
+    // The gradient buffers first (a tensor may be both the residual and a part: the
+    // first of them stores, the later ones add, in this order on every row).
+    real *db = bias && bias->requires_grad ? graph_grad(g, bias) : NULL;  // (1, N)
+    bool res_store = false, x_store[5] = {false};
     real *dr = res && res->requires_grad ? graph_grad_store(g, res, &res_store) : NULL;  // (R, N)
-    int nt = (size_t)R * N < NN_PARALLEL_MIN ? 1 : omp_get_max_threads();
-    real *part = db ? arena_calloc(&g->arena, sizeof(real) * (size_t)nt * N) : NULL;  // (nt, N)
-    if ((need_d && !d) || (db && !part) || g->err.failed) {
+    real *dx[5] = {NULL};
+    for (int p = 0; p < a->n_parts; p++)
+        if (e->in[p]->requires_grad) dx[p] = graph_grad_store(g, e->in[p], &x_store[p]);  // (R, c_p)
+    real *dW = W->requires_grad ? graph_grad(g, W) : NULL;  // (in, N)
+    if (g->err.failed) return;
+    // Each thread takes a block of rows and walks it in chunks. Per chunk: dpre =
+    // d(pre-activation), dy through dropout and ReLU (dy itself without them), into a
+    // chunk-sized scratch; the bias's column sums; the residual's gradient dy; then the
+    // GEMMs dx_p = dpre W_pᵀ and dW_p += x_pᵀ dpre of the chunk. With several threads dW
+    // and db are per-thread partial sums, added in thread order at the end
+    // (deterministic for a fixed thread count).
+    int need_d = a->act == ACT_RELU || a->dropout_on;
+    int T = gemm_mt_threads(3L * R * N * cin, R, LIN_CHUNK / 4);
+    real *dch = need_d ? arena_alloc(&g->arena, sizeof(real) * (size_t)T * LIN_CHUNK * N) : NULL;  // (T, chunk, N)
+    real *pdb = db ? arena_calloc(&g->arena, sizeof(real) * (size_t)T * N) : NULL;                 // (T, N)
+    real *pdW = dW && T > 1 ? arena_alloc(&g->arena, sizeof(real) * (size_t)T * cin * N) : NULL;  // (T, in, N)
+    if ((need_d && !dch) || (db && !pdb) || (dW && T > 1 && !pdW)) {
         graph_fail(g, "linear_fused backward", y, NULL, "out of memory");
         return;
     }
-    const real *dpre = need_d ? d : dy;
-    if (need_d || db || dr) {
-        const real *yd = y->data;
-        real scale = a->dropout_on ? (real)(1.0 / (1.0 - a->p)) : 1;
-        uint32_t lo = (uint32_t)a->seed, hi = (uint32_t)(a->seed >> 32), thr = drop_threshold(a->p);
-        int relu = a->act == ACT_RELU, drop = a->dropout_on;
-#pragma omp parallel num_threads(nt)
-        {
-            int t = omp_get_thread_num(), T = omp_get_num_threads();
-            int i0 = (int)((long)R * t / T), i1 = (int)((long)R * (t + 1) / T);
-            real *acc = part ? part + (size_t)t * N : NULL;
-            for (int i = i0; i < i1; i++) {
-                size_t o = (size_t)i * N;
-                if (relu) {
-                    // With ReLU, kept and positive ⟺ y > 0, so the mask is read off y.
-                    for (int j = 0; j < N; j++) d[o + j] = (yd[o + j] > 0 ? scale : 0) * dy[o + j];
-                } else if (drop) {
-                    for (int j = 0; j < N; j++) {
-                        uint32_t h = drop_hash(lo, hi, (uint32_t)(o + j)) >> 8;
-                        d[o + j] = dy[o + j] * (keep_factor(h, thr) * scale);
+    const real *yd = y->data, *Wd = W->data;
+    real scale = a->dropout_on ? (real)(1.0 / (1.0 - a->p)) : 1;
+    uint32_t lo = (uint32_t)a->seed, hi = (uint32_t)(a->seed >> 32), thr = drop_threshold(a->p);
+    int relu = a->act == ACT_RELU, drop = a->dropout_on, n_parts = a->n_parts;
+    int used = T;  // threads the runtime gave (≤ T)
+#pragma omp parallel num_threads(T)
+    {
+        int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        if (t == 0) used = nt;
+        int i0 = gemm_mt_split(R, t, nt), i1 = gemm_mt_split(R, t + 1, nt);
+        real *acc = pdb ? pdb + (size_t)t * N : NULL;
+        real *dWt = pdW ? pdW + (size_t)t * cin * N : dW;
+        int first = pdW != NULL;  // a partial dW is stored by the first chunk
+        for (int c0 = i0; c0 < i1; c0 += LIN_CHUNK) {
+            int m = i1 - c0 < LIN_CHUNK ? i1 - c0 : LIN_CHUNK;
+            const real *dp = dy + (size_t)c0 * N;  // (m, N) dpre of the chunk
+            if (need_d) {
+                real *d = dch + (size_t)t * LIN_CHUNK * N;
+                for (int i = 0; i < m; i++) {
+                    size_t o = (size_t)(c0 + i) * N, q = (size_t)i * N;
+                    if (relu) {
+                        // With ReLU, kept and positive ⟺ y > 0, so the mask is read off y.
+                        for (int j = 0; j < N; j++) d[q + j] = (yd[o + j] > 0 ? scale : 0) * dy[o + j];
+                    } else if (drop) {
+                        for (int j = 0; j < N; j++) {
+                            uint32_t h = drop_hash(lo, hi, (uint32_t)(o + j)) >> 8;
+                            d[q + j] = dy[o + j] * (keep_factor(h, thr) * scale);
+                        }
                     }
                 }
-                if (acc)
-                    for (int j = 0; j < N; j++) acc[j] += dpre[o + j];
-                if (dr && res_store)
-                    memcpy(dr + o, dy + o, sizeof(real) * (size_t)N);
-                else if (dr)
-                    for (int j = 0; j < N; j++) dr[o + j] += dy[o + j];
+                dp = d;
             }
+            if (acc)
+                for (int i = 0; i < m; i++)
+                    for (int j = 0; j < N; j++) acc[j] += dp[(size_t)i * N + j];
+            if (dr && res_store)
+                memcpy(dr + (size_t)c0 * N, dy + (size_t)c0 * N, sizeof(real) * (size_t)m * N);
+            else if (dr)
+                for (size_t q = (size_t)c0 * N; q < (size_t)(c0 + m) * N; q++) dr[q] += dy[q];
+            int r0 = 0;
+            for (int p = 0; p < n_parts; p++) {
+                Tensor *x = e->in[p];
+                int c = x->cols;
+                if (dWt)
+                    real_gemm_1(1, 0, c, N, m, 1, x->data + (size_t)c0 * c, c, dp, N, first ? 0 : 1,
+                                dWt + (size_t)r0 * N, N);
+                if (dx[p])
+                    real_gemm_1(0, 1, m, c, N, 1, dp, N, Wd + (size_t)r0 * N, N, x_store[p] ? 0 : 1,
+                                dx[p] + (size_t)c0 * c, c);
+                r0 += c;
+            }
+            first = 0;
         }
     }
     if (db)
-        for (int t = 0; t < nt; t++)
-            for (int j = 0; j < N; j++) db[j] += part[(size_t)t * N + j];
-    real *dW = W->requires_grad ? graph_grad(g, W) : NULL;
-    if (W->requires_grad && !dW) return;
-    int r0 = 0;
-    for (int p = 0; p < a->n_parts; p++) {
-        Tensor *x = e->in[p];
-        int c = x->cols;
-        if (dW)
-            real_gemm(CblasRowMajor, CblasTrans, CblasNoTrans, c, N, R, 1, x->data, c, dpre, N, 1,
-                      dW + (size_t)r0 * N, N);
-        bool store = false;
-        real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;
-        if (dx)
-            real_gemm(CblasRowMajor, CblasNoTrans, CblasTrans, R, c, N, 1, dpre, N,
-                      W->data + (size_t)r0 * N, N, store ? 0 : 1, dx, c);
-        r0 += c;
+        for (int t = 0; t < used; t++)
+            for (int j = 0; j < N; j++) db[j] += pdb[(size_t)t * N + j];
+    if (pdW) {
+        size_t n = (size_t)cin * N;
+        for (int t = 0; t < used; t++) {
+            const real *pt = pdW + (size_t)t * n;
+            // a thread whose block was empty left its partial unwritten
+            if (gemm_mt_split(R, t, used) < gemm_mt_split(R, t + 1, used))
+                for (size_t q = 0; q < n; q++) dW[q] += pt[q];
+        }
     }
 }

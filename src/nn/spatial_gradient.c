@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "autograd/gemm_mt.h"
 #include "autograd/ops.h"
 #include "nn/fast_math.h"
 
@@ -145,7 +146,7 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
     real *Y = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
     if (!Y) return graph_fail(g, op, xd, NULL, "out of memory");
     const real *x = xd->data;
-    real_gemm(CblasRowMajor, CblasNoTrans, CblasNoTrans, V, C2, C, 1, x, C, acat, C2, 0, Y, C2);
+    real_gemm_mt(0, 0, V, C2, C, 1, x, C, acat, C2, 0, Y, C2);
     const GradPair *P = &ctx->grad;
     real *fd = f->data;
     // Vertex-major: each neighbour's rows of x_d and Y (C and 2C contiguous) are read
@@ -267,7 +268,7 @@ static void gradient_features_backward(Graph *g, TapeEntry *e) {
             graph_fail(g, "gradient_features backward", f, NULL, "out of memory");
             return;
         }
-        real_gemm(CblasRowMajor, CblasTrans, CblasNoTrans, C, C2, V, 1, xd->data, C, dY, C2, 0, dA, C2);
+        real_gemm_mt(1, 0, C, C2, V, 1, xd->data, C, dY, C2, 0, dA, C2);
         for (int i = 0; i < C; i++)
             for (int j = 0; j < C; j++) {
                 if (dre) dre[(size_t)i * C + j] += dA[(size_t)i * C2 + j];
@@ -275,5 +276,5 @@ static void gradient_features_backward(Graph *g, TapeEntry *e) {
             }
     }
     if (dxd)
-        real_gemm(CblasRowMajor, CblasNoTrans, CblasTrans, V, C, C2, 1, dY, C2, a->acat, C2, 1, dxd, C);
+        real_gemm_mt(0, 1, V, C, C2, 1, dY, C2, a->acat, C2, 1, dxd, C);
 }

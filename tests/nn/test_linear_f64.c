@@ -7,6 +7,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <omp.h>
+
 #include "nn/linear.h"
 #include "nn_test_common.h"
 
@@ -151,6 +153,71 @@ static void test_dropout_statistics(void **s) {
     params_free(&ps);
 }
 
+// Wide enough for the threaded path (rows split between threads, several chunks per
+// thread, per-thread dW and bias partials): fused (1 and 2 threads) against the reference
+// composition, eval mode, with ReLU and with a residual that is also an input part (as in
+// a DiffusionNet block). Also: training-mode dropout gives the same mask for 1 and 2 threads.
+static Tensor *wide_loss(Graph *g, Tensor *const *in, int variant, int fused) {
+    Linear l = {160, 96, in[2], in[3]};
+    Tensor *parts[2] = {in[0], in[1]};  // (R, 96) and (R, 64)
+    Tensor *res = variant == 1 ? in[0] : NULL;
+    Activation act = variant == 0 ? ACT_RELU : ACT_NONE;
+    double p = variant == 2 ? 0.5 : 0;
+    Tensor *y;
+    if (fused) {
+        y = linear_forward_fused(g, &l, parts, 2, act, p, res);
+    } else {
+        y = linear_forward_ref(g, &l, ag_concat_cols(g, parts, 2));
+        if (act == ACT_RELU) y = ag_relu(g, y);
+        if (res) y = ag_add(g, y, res);
+    }
+    return nn_test_weighted_sum(g, y, 5);
+}
+
+static void test_fused_threads_and_chunks(void **s) {
+    (void)s;
+    const int R = nn_test_sanitizer() ? 900 : 1500;
+    ParamSet ps;
+    params_init(&ps);
+    Rng r;
+    rng_seed(&r, 17);
+    Tensor *in[4] = {params_add(&ps, "x1", R, 96), params_add(&ps, "x2", R, 64),
+                     params_add(&ps, "W", 160, 96), params_add(&ps, "b", 1, 96)};
+    for (int i = 0; i < 4; i++) nn_test_fill(in[i], &r, -1, 1);
+    for (int variant = 0; variant < 3; variant++) {
+        // runs: 0 reference, 1 fused 1 thread, 2 fused 2 threads
+        double val[3];
+        real *grads[3][4];
+        for (int run = 0; run < 3; run++) {
+            if (variant == 2 && run == 0) continue;  // dropout masks differ from ag_dropout's
+            omp_set_num_threads(run == 1 ? 1 : 2);
+            params_zero_grad(&ps);
+            Graph g;
+            graph_init(&g, 0, 3);
+            g.training = variant == 2;
+            Tensor *loss = wide_loss(&g, in, variant, run > 0);
+            assert_non_null(loss);
+            assert_int_equal(graph_backward(&g, loss), 0);
+            val[run] = loss->data[0];
+            for (int i = 0; i < 4; i++) {
+                grads[run][i] = malloc(sizeof(real) * tensor_numel(in[i]));
+                memcpy(grads[run][i], in[i]->grad, sizeof(real) * tensor_numel(in[i]));
+            }
+            graph_free(&g);
+        }
+        for (int run = variant == 2 ? 2 : 1; run < 3; run++) {
+            int ref = variant == 2 ? 1 : 0;
+            assert_true(fabs(val[run] - val[ref]) <= 1e-11 * (1 + fabs(val[ref])));
+            for (int i = 0; i < 4; i++)
+                assert_true(nn_test_rel_maxdiff(grads[run][i], grads[ref][i], tensor_numel(in[i])) < 1e-11);
+        }
+        for (int run = variant == 2 ? 1 : 0; run < 3; run++)
+            for (int i = 0; i < 4; i++) free(grads[run][i]);
+    }
+    omp_set_num_threads(2);
+    params_free(&ps);
+}
+
 static void test_bad_shapes(void **s) {
     (void)s;
     ParamSet ps;
@@ -184,6 +251,7 @@ int main(int argc, char **argv) {
         cmocka_unit_test(test_gradcheck_residual),
         cmocka_unit_test(test_fused_equals_reference),
         cmocka_unit_test(test_dropout_statistics),
+        cmocka_unit_test(test_fused_threads_and_chunks),
         cmocka_unit_test(test_bad_shapes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
