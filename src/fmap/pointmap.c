@@ -20,6 +20,8 @@ enum { NN_BQ = 128, NN_BR = 512 };
 // Eight partial sums in two 4-wide vectors (GCC/Clang vector extension), combined as
 // ((s0+s4)+(s1+s5))+((s2+s6)+(s3+s7)); the bound is checked every 16 coordinates.
 typedef double v4d __attribute__((vector_size(32)));
+typedef float v4f __attribute__((vector_size(16)));
+typedef long long v4l __attribute__((vector_size(32)));
 static inline v4d load4(const double *p) {
     v4d v;
     memcpy(&v, p, sizeof v);
@@ -46,6 +48,20 @@ static inline double row_dist2_bounded(const double *a, const double *b, int dim
     return combine(lo, hi);
 }
 static double row_dist2(const double *a, const double *b, int dim) { return row_dist2_bounded(a, b, dim, INFINITY); }
+
+// ‖a‖², vectorised like row_dist2 (a serial sum would wait on each addition).
+static inline double row_norm2(const double *a, int dim) {
+    v4d lo = {0, 0, 0, 0}, hi = {0, 0, 0, 0};
+    int t = 0;
+    for (; t + 8 <= dim; t += 8) {
+        v4d x0 = load4(a + t), x1 = load4(a + t + 4);
+        lo += x0 * x0;
+        hi += x1 * x1;
+    }
+    double s = combine(lo, hi);
+    for (; t < dim; t++) s += a[t] * a[t];
+    return s;
+}
 
 int fmap_nn_search(int *nn, double *dist2, const double *query, int nq, int ldq,
                    const double *ref, int nr, int ldr, int dim, DfmError *err) {
@@ -309,16 +325,11 @@ int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const dou
     for (int i = 0; i < nq; i++)
         if (guess[i] < 0 || guess[i] >= nr)
             return dfm_error_set(err, "fmap_nn_search_warm: guess %d is %d, outside [0, %d)", i, guess[i], nr);
-    for (int j = 0; j < nr; j++) {
-        double s = 0.0;
-        for (int u = 0; u < dim; u++) s += ref[(size_t)j * ldr + u] * ref[(size_t)j * ldr + u];
-        if (!isfinite(s))
+    for (int j = 0; j < nr; j++)
+        if (!isfinite(row_norm2(ref + (size_t)j * ldr, dim)))
             return dfm_error_set(err, "fmap_nn_search_warm: reference row %d is not finite (NaN/Inf in the embedding)", j);
-    }
     for (int i = 0; i < nq; i++) {
-        double s = 0.0;
-        for (int u = 0; u < dim; u++) s += query[(size_t)i * ldq + u] * query[(size_t)i * ldq + u];
-        if (!isfinite(s))
+        if (!isfinite(row_norm2(query + (size_t)i * ldq, dim)))
             return dfm_error_set(err, "fmap_nn_search_warm: query row %d is not finite (NaN/Inf in the embedding)", i);
     }
     const int m = cl->m, da = dim + 1;
@@ -340,8 +351,8 @@ int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const dou
         for (int t = s0; t < s1; t++) {
             const double *r = ref + (size_t)cl->order[t] * ldr;
             double *rt = rs + (size_t)t * dim;
-            double n2 = 0.0;
-            for (int u = 0; u < dim; u++) rt[u] = r[u], ce[u] += r[u], n2 += r[u] * r[u];
+            for (int u = 0; u < dim; u++) rt[u] = r[u], ce[u] += r[u];
+            const double n2 = row_norm2(r, dim);
             rmax2 = n2 > rmax2 ? n2 : rmax2;
         }
         if (s1 > s0)
@@ -389,9 +400,7 @@ int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const dou
             for (int r = 0; r < bq; r++) {
                 const int i = qord[b0 + r];
                 const double *q = query + (size_t)i * ldq;
-                double qn2 = 0.0;
-                for (int u = 0; u < dim; u++) qn2 += q[u] * q[u];
-                const double qn = sqrt(qn2);
+                const double qn2 = row_norm2(q, dim), qn = sqrt(qn2);
                 // Slack on the exact bounds: far above the rounding error of a square root of
                 // a sum of dim squares of numbers below ‖q‖ + 2·max‖r‖ (relative ~dim·1e-16).
                 const double tol = 1e-9 * (qn + 2.0 * rmax);
@@ -418,13 +427,20 @@ int fmap_nn_search_warm(int *nn, const double *query, int nq, int ldq, const dou
                 // pass with the bound of now (it only shrinks later, so this is a superset).
                 // (In double: the float score's error is in e; the rest rounds ~1e-16·‖q‖²,
                 // far below the slack tol puts into ub.)
-                int nc = 0;
+                int nc = 0, c = 0;
                 const double off = qn2 - e;
-                for (int c = 0; c < m; c++) {
-                    const double lim = (ub + rad[c]) * (ub + rad[c]);
-                    cand[nc] = c;
-                    nc += (double)sr[c] + off <= lim;
+                const v4d ubv = {ub, ub, ub, ub}, offv = {off, off, off, off};
+                for (; c + 4 <= m; c += 4) {  // 4 clusters at a time; candidates are rare
+                    v4f s4;
+                    memcpy(&s4, sr + c, sizeof s4);
+                    const v4d l = ubv + load4(rad + c);
+                    const v4l keep = __builtin_convertvector(s4, v4d) + offv <= l * l;
+                    if (keep[0] | keep[1] | keep[2] | keep[3])
+                        for (int u = 0; u < 4; u++)
+                            if (keep[u]) cand[nc++] = c + u;
                 }
+                for (; c < m; c++)
+                    if ((double)sr[c] + off <= (ub + rad[c]) * (ub + rad[c])) cand[nc++] = c;
                 for (int a = 0; a < nc; a++) {
                     const int c = cand[a];
                     if (c == g) continue;
