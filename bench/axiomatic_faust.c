@@ -16,8 +16,14 @@
 //          [J0, J1] (for running shards in parallel, see bench/axiomatic_faust.sh)
 //          --max-pairs N (all) --csv PREFIX (outputs PREFIX.<variant>.pairs.csv / .pck.csv;
 //          default build/axiomatic_faust) --quiet
-// Prints per-phase times, the summary before and after ZoomOut, PCK, and ends with
-// "bench axiomatic_faust: mean_fm=… mean_zo=… median_zo=… pair_ms=… fit_ms=… p2p_ms=… zoomout_ms=… mesh_ms=…".
+//          --threads T (1): the pairs of each target matched T at a time in parallel (OpenMP,
+//          each pair single-threaded; T = 1 with OMP_NUM_THREADS=1 is the one-core figure)
+//          --brute 1: ZoomOut by brute-force searches (the same maps, for timing comparisons)
+//          --clusters M: clusters for ZoomOut's warm search (0: V/20, precomputed per mesh)
+// Prints per-phase times, the summary before and after ZoomOut, PCK, the per-pair cost with
+// the per-mesh cost amortised (pyFM's protocol) and its ratio to pyFM, and ends with
+// "bench axiomatic_faust: pairs=… mesh_ms=… mesh_cpu_ms=… <variant>_mean_fm=… _mean_zo=… _median_zo=…
+//  _pair_ms=… _pair_cpu_ms=… _amortised_cpu_ms=… _pyfm_ratio_cpu=… threads=… pair_wall_ms=… pyfm_ratio_wall=…".
 #include <math.h>
 #include <stdio.h>
 #include <time.h>
@@ -32,12 +38,26 @@
 
 #define N_SHAPES 20
 #define N_PCK 101
+// The comparator, pyFM (WKS + FM + ZoomOut, Python), measured on this machine on the same 190
+// pairs (issue 5; it cannot be run here without network): mean 12.6, median pair 5.0, about
+// 4 s per pair (0.36 s fit + 3.6 s ZoomOut) plus 0.35 s per mesh.
+#define PYFM_MEAN 12.6
+#define PYFM_MEDIAN 5.0
+#define PYFM_PAIR_MS 4000.0
+#define PYFM_MESH_MS 350.0
 
 // Process CPU time, ms: with OMP_NUM_THREADS=1 it is the time the work takes on one idle
 // core, whatever else the machine is running (wall-clock times are also printed).
 static double cpu_ms(void) {
     struct timespec t;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
+}
+
+// This thread's CPU time, ms (per pair when pairs run in parallel).
+static double thread_cpu_ms(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
     return t.tv_sec * 1e3 + t.tv_nsec / 1e6;
 }
 
@@ -90,7 +110,7 @@ typedef struct Variant {
 
 int main(int argc, char **argv) {
     AxiomaticParams fp = fmap_axiomatic_defaults();
-    int brute = 0, n_clusters = 0;
+    int brute = 0, n_clusters = 0, pair_threads = 1;
     int k = fp.k, k0 = -1, k1 = 110, step = 5, wks_k = -1, train = 0, euclid = 0, max_pairs = 1 << 30, quiet = 0, n_samples = 0, n_shapes = N_SHAPES, zo_lstsq = 0;
     const char *csv = NULL, *variants = NULL;
     int j_lo = 1, j_hi = N_SHAPES - 1;  // target shapes (indices in the split), for sharding
@@ -107,6 +127,7 @@ int main(int argc, char **argv) {
         } else if (!strcmp(a, "--step")) step = atoi(v), i++;
         else if (!strcmp(a, "--samples")) n_samples = atoi(v), i++;
         else if (!strcmp(a, "--brute")) brute = atoi(v), i++;
+        else if (!strcmp(a, "--threads")) pair_threads = atoi(v), i++;
         else if (!strcmp(a, "--clusters")) n_clusters = atoi(v), i++;
         else if (!strcmp(a, "--shapes")) n_shapes = atoi(v), i++;
         else if (!strcmp(a, "--zo-lstsq")) zo_lstsq = atoi(v), i++;
@@ -189,6 +210,8 @@ int main(int argc, char **argv) {
         snprintf(path, sizeof path, "%s/FAUST_r/corres/tr_reg_%03d.vts", data, first + s);
         if (vts_read(path, shapes[s].nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 1;
     }
+    double mesh_wall_sum = 0, mesh_cpu_sum = 0;
+    for (int s = 0; s < n_shapes; s++) mesh_wall_sum += mesh_ms[s], mesh_cpu_sum += mesh_cpu[s];
     double mesh_med = median(mesh_ms, n_shapes), mesh_cpu_med = median(mesh_cpu, n_shapes);
     printf("per-mesh precompute (read, normalise, Laplacian, %d eigenpairs, WKS): median %.0f ms wall, %.0f ms CPU\n",
            sp.k_eig, mesh_med, mesh_cpu_med);
@@ -210,7 +233,7 @@ int main(int argc, char **argv) {
     double *table_ms = malloc(sizeof(double) * N_SHAPES);
     int ip = 0, ntab = 0;
     // Pairs (i, j), i < j, grouped by target j so each target's geodesic table is built once.
-    double floor_sum = 0;
+    double floor_sum = 0, match_wall_ms = 0;
     for (int j = j_lo; j <= j_hi && ip < npairs; j++) {
         const AxiomaticShape *tg = &shapes[j];
         int *src = malloc(sizeof(int) * nvts[j]);
@@ -222,29 +245,52 @@ int main(int argc, char **argv) {
         table_ms[ntab++] = dfm_now_ms() - t0;
         free(src);
         if (rc) return fprintf(stderr, "%s\n", err.msg), 1;
-        for (int i = 0; i < j && ip < npairs; i++, ip++) {
+        // All pairs of this target: matched first (in parallel over sources with --threads T,
+        // each pair single-threaded inside: OpenBLAS and the nested OpenMP loops run on one
+        // thread in a parallel region), then evaluated serially.
+        const int ni = j < npairs - ip ? j : npairs - ip;
+        int **maps = calloc((size_t)ni * nvar * 2, sizeof(int *));  // [i][v][zo, fm] (V_src)
+        char (*perr)[1100] = calloc((size_t)ni, sizeof *perr);
+        double tw0 = dfm_now_ms();
+#pragma omp parallel for schedule(dynamic, 1) num_threads(pair_threads) if (pair_threads > 1)
+        for (int i = 0; i < ni; i++) {
             const AxiomaticShape *sr = &shapes[i];
-            int n = nvts[i] < nvts[j] ? nvts[i] : nvts[j];
-            int *p2p = malloc(sizeof(int) * sr->nv), *p2p_fm = malloc(sizeof(int) * sr->nv);
-            if (!quiet) printf("  tr_reg_%03d -> tr_reg_%03d", first + i, first + j);
-            for (int v = 0; v < nvar; v++) {
+            for (int v = 0; v < nvar && !perr[i][0]; v++) {
                 Variant *V = &var[v];
                 AxiomaticParams fpv = fp;
                 fpv.w_orient = V->orient;
                 ZoomOutParams zov = zo;
                 zov.n_samples = V->samples;
                 AxiomaticTimes tm;
-                double ta = dfm_now_ms(), ca = cpu_ms();
-                if (fmap_axiomatic_match(p2p, p2p_fm, sr, tg, &fpv, use_zo ? &zov : NULL, &tm, &err))
-                    return fprintf(stderr, "pair %d-%d: %s\n", first + i, first + j, err.msg), 1;
-                V->tot[ip] = dfm_now_ms() - ta;
-                V->cpu[ip] = cpu_ms() - ca;
-                V->fit[ip] = tm.fit_ms, V->p2p[ip] = tm.p2p_ms, V->zoom[ip] = tm.zoomout_ms;
+                int *p2p = malloc(sizeof(int) * sr->nv), *p2p_fm = malloc(sizeof(int) * sr->nv);
+                maps[((size_t)i * nvar + v) * 2] = p2p, maps[((size_t)i * nvar + v) * 2 + 1] = p2p_fm;
+                DfmError e = {0};
+                double ta = dfm_now_ms(), ca = pair_threads > 1 ? thread_cpu_ms() : cpu_ms();
+                if (!p2p || !p2p_fm) {
+                    snprintf(perr[i], sizeof perr[i], "out of memory");
+                } else if (fmap_axiomatic_match(p2p, p2p_fm, sr, tg, &fpv, use_zo ? &zov : NULL, &tm, &e)) {
+                    snprintf(perr[i], sizeof perr[i], "%s", e.msg);
+                } else {
+                    V->tot[ip + i] = dfm_now_ms() - ta;
+                    V->cpu[ip + i] = (pair_threads > 1 ? thread_cpu_ms() : cpu_ms()) - ca;
+                    V->fit[ip + i] = tm.fit_ms, V->p2p[ip + i] = tm.p2p_ms, V->zoom[ip + i] = tm.zoomout_ms;
+                }
+            }
+        }
+        match_wall_ms += dfm_now_ms() - tw0;
+        for (int i = 0; i < ni; i++, ip++) {
+            if (perr[i][0]) return fprintf(stderr, "pair %d-%d: %s\n", first + i, first + j, perr[i]), 1;
+            const AxiomaticShape *sr = &shapes[i];
+            int n = nvts[i] < nvts[j] ? nvts[i] : nvts[j];
+            if (!quiet) printf("  tr_reg_%03d -> tr_reg_%03d", first + i, first + j);
+            for (int v = 0; v < nvar; v++) {
+                Variant *V = &var[v];
+                const int *p2p = maps[((size_t)i * nvar + v) * 2], *p2p_fm = maps[((size_t)i * nvar + v) * 2 + 1];
                 FmapPairResult *ra = &V->fm[ip], *rb = &V->zo[ip];
                 snprintf(ra->src, sizeof ra->src, "tr_reg_%03d", first + i);
                 snprintf(ra->tgt, sizeof ra->tgt, "tr_reg_%03d", first + j);
                 *rb = *ra;
-                ra->seconds = (tm.fit_ms + tm.p2p_ms) / 1000.0;
+                ra->seconds = (V->fit[ip] + V->p2p[ip]) / 1000.0;
                 rb->seconds = V->tot[ip] / 1000.0;
                 if (fmap_eval_pair(V->efm + V->nfm, &ra->err_x100, p2p_fm, sr->nv, vts[i], vts[j], n, &tab, &err) ||
                     fmap_eval_pair(V->ezo + V->nzo, &rb->err_x100, p2p, sr->nv, vts[i], vts[j], n, &tab, &err))
@@ -261,8 +307,10 @@ int main(int argc, char **argv) {
                 fmap_eval_pair(NULL, &e_gt, gt, sr->nv, vts[i], vts[j], n, &tab, &err))
                 return fprintf(stderr, "%s\n", err.msg), 1;
             floor_sum += e_gt;
-            free(gt), free(p2p), free(p2p_fm);
+            free(gt);
         }
+        for (size_t q = 0; q < (size_t)ni * nvar * 2; q++) free(maps[q]);
+        free(maps), free(perr);
         fmap_geo_table_free(&tab);
     }
     double med_tab = median(table_ms, ntab);
@@ -290,17 +338,28 @@ int main(int argc, char **argv) {
         }
         int flips = 0;  // pairs whose final error is dominated by a left-right flip (> 10 x100)
         for (int q = 0; q < npairs; q++) flips += (use_zo ? V->zo : V->fm)[q].err_x100 > 10.0;
+        double sum_cpu = 0;
+        for (int q = 0; q < npairs; q++) sum_cpu += V->cpu[q];
         double m_fit = median(V->fit, npairs), m_p2p = median(V->p2p, npairs), m_zo = median(V->zoom, npairs),
                m_tot = median(V->tot, npairs), m_cpu = median(V->cpu, npairs);
+        // pyFM's protocol (issue 5): per pair fit + ZoomOut, plus the per-mesh cost amortised
+        // over the pairs; the whole job is npairs x 4000 + n_shapes x 350 ms for pyFM.
+        const double amort = (double)n_shapes / npairs;
+        const double our_cpu = sum_cpu / npairs + mesh_cpu_sum / n_shapes * amort;
+        const double ratio_cpu = (PYFM_PAIR_MS + PYFM_MESH_MS * amort) / our_cpu;
         printf("  pairs with error > 10 (flips): %d of %d\n", flips, npairs);
         printf("  per pair, median wall: total %.1f ms = fit %.1f + point map %.1f + ZoomOut %.1f; median CPU %.1f ms\n",
                m_tot, m_fit, m_p2p, m_zo, m_cpu);
-        printf("  vs pyFM (12.6 mean, 5.0 median, ~4000 ms per pair, 350 ms per mesh, measured on this machine, issue 5):"
-               " %.1fx faster per pair (wall), %.1fx (CPU)\n", 4000.0 / m_tot, 4000.0 / m_cpu);
+        printf("  per pair with the per-mesh cost amortised (%d meshes / %d pairs), CPU: %.1f ms (mean pair %.1f + "
+               "mesh %.1f)\n", n_shapes, npairs, our_cpu, sum_cpu / npairs, mesh_cpu_sum / n_shapes * amort);
+        printf("  vs pyFM (%.1f mean, %.1f median, %.0f ms per pair + %.0f ms per mesh, measured on this machine, issue 5):"
+               " %.1fx faster (CPU, amortised as above)\n", PYFM_MEAN, PYFM_MEDIAN, PYFM_PAIR_MS, PYFM_MESH_MS, ratio_cpu);
         ll += (size_t)snprintf(line + ll, sizeof line - ll,
-                               " %s_mean_fm=%.3f %s_mean_zo=%.3f %s_median_zo=%.3f %s_pair_ms=%.1f %s_pair_cpu_ms=%.1f",
+                               " %s_mean_fm=%.3f %s_mean_zo=%.3f %s_median_zo=%.3f %s_pair_ms=%.1f %s_pair_cpu_ms=%.1f"
+                               " %s_amortised_cpu_ms=%.1f %s_pyfm_ratio_cpu=%.1f",
                                V->name, s_fm.mean_x100, V->name, use_zo ? s_zo.mean_x100 : NAN, V->name,
-                               use_zo ? s_zo.median_x100 : s_fm.median_x100, V->name, m_tot, V->name, m_cpu);
+                               use_zo ? s_zo.median_x100 : s_fm.median_x100, V->name, m_tot, V->name, m_cpu,
+                               V->name, our_cpu, V->name, ratio_cpu);
         char path_v[4200], def_csv[2048];
         if (!csv) {
             // bench/run runs from the repository root: keep outputs in the ignored build/ dir.
@@ -320,6 +379,17 @@ int main(int argc, char **argv) {
         free(V->fm), free(V->zo), free(V->fit), free(V->p2p), free(V->zoom), free(V->tot), free(V->cpu);
         free(V->efm), free(V->ezo);
     }
+    // Wall clock of the whole job with --threads T: every mesh (serial, BLAS on T threads)
+    // plus every match (pairs in parallel); all variants together.
+    const double amort = (double)n_shapes / npairs;
+    const double wall_pair = match_wall_ms / npairs + mesh_wall_sum / n_shapes * amort;
+    const double ratio_wall = nvar * (PYFM_PAIR_MS + PYFM_MESH_MS * amort) / wall_pair;
+    printf("\nwall clock, %d thread%s (pairs in parallel when > 1, single-threaded each), %d variant%s: matches %.1f s + meshes "
+           "%.1f s = %.1f ms per pair amortised; vs pyFM %.1fx%s\n",
+           pair_threads, pair_threads > 1 ? "s" : "", nvar, nvar > 1 ? "s" : "", match_wall_ms / 1e3, mesh_wall_sum / 1e3,
+           wall_pair, ratio_wall, nvar > 1 ? " (all variants)" : "");
+    ll += (size_t)snprintf(line + ll, sizeof line - ll, " threads=%d pair_wall_ms=%.1f pyfm_ratio_wall=%.1f", pair_threads,
+                           wall_pair / nvar, ratio_wall);
     printf("%s\n", line);
     free(table_ms);
     for (int s = 0; s < n_shapes; s++) fmap_axiomatic_shape_free(&shapes[s]), free(vts[s]);
