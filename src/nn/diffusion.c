@@ -1,6 +1,7 @@
 #include "nn/diffusion.h"
 
 #include <math.h>
+#include <omp.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -54,32 +55,70 @@ typedef struct DiffusionAux {
 static void diffusion_backward(Graph *g, TapeEntry *e);
 static const CustomOp DIFFUSION_OP = {"diffusion_spectral", diffusion_backward};
 
+// Both passes are one parallel region: each thread takes a block of vertices (rows of
+// Φ), forms its partial product Φ_blockᵀ (·)_block (K, C), then, after a barrier, the
+// threads add the partials in thread order over disjoint slices of the (K, C) entries
+// (deterministic for a fixed thread count; one thread: one plain GEMM), apply the
+// coefficients, and after a second barrier each multiplies its own rows of Φ back.
+// Halving the inner dimension per thread halves the packing and the reads of Φ that a
+// split of the (K, C) output would duplicate. Single-threaded BLAS inside (gemm_mt.h).
+
+// Thread count for the passes over V rows, and the (T, K, C) partial sums.
+static int diffusion_threads(int V, int K, int C) { return gemm_mt_threads(2L * V * K * C, V, 64); }
+
+// Entries [o0, o1) of K·C handled by thread t of T.
+static inline void slice_of(size_t n, int t, int T, size_t *o0, size_t *o1) {
+    *o0 = n * (size_t)t / (size_t)T;
+    *o1 = n * (size_t)(t + 1) / (size_t)T;
+}
+
 Tensor *diffusion_forward(Graph *g, const Diffusion *d, const ShapeCtx *ctx, Tensor *x) {
     const char *op = "diffusion_spectral";
     if (!check(g, op, d, ctx, x)) return NULL;
     int V = ctx->nv, K = ctx->k, C = d->channels;
-    Tensor *y = graph_tensor(g, V, C, op);                                // (V, C)
-    real *xs = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);     // (K, C)
-    real *coef = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);   // (K, C)
-    real *xsd = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);    // (K, C)
-    if (!y || !xs || !coef || !xsd) return graph_fail(g, op, x, NULL, "out of memory");
-    real_gemm_mt(1, 0, K, C, V, 1, ctx->evecs_mass, K, x->data, C,
-              0, xs, C);
-    const real *t = d->time->data;
-    for (int k = 0; k < K; k++)
-        for (int c = 0; c < C; c++) {
-            size_t o = (size_t)k * C + c;
-            coef[o] = (real)exp(-(double)ctx->evals[k] * (double)t[c]);
+    size_t kc = (size_t)K * C;
+    int T = diffusion_threads(V, K, C);
+    Tensor *y = graph_tensor(g, V, C, op);                    // (V, C)
+    real *xs = arena_alloc(&g->arena, sizeof(real) * kc);    // (K, C)
+    real *coef = arena_alloc(&g->arena, sizeof(real) * kc);  // (K, C)
+    DiffusionAux *aux = arena_alloc(&g->arena, sizeof *aux);
+    GraphMark mark = graph_mark(g);
+    real *xsd = arena_alloc(&g->arena, sizeof(real) * kc);                  // (K, C) scratch
+    real *part = arena_alloc(&g->arena, sizeof(real) * (size_t)T * kc);     // (T, K, C) scratch
+    if (!y || !xs || !coef || !aux || !xsd || !part) return graph_fail(g, op, x, NULL, "out of memory");
+    const real *t = d->time->data, *lam = ctx->evals;
+#pragma omp parallel num_threads(T)
+    {
+        int th = omp_get_thread_num(), nt = omp_get_num_threads();
+        int i0 = gemm_mt_split(V, th, nt), i1 = gemm_mt_split(V, th + 1, nt);
+        real *pt = nt == 1 ? xs : part + (size_t)th * kc;
+        if (i1 > i0)
+            real_gemm_1(1, 0, K, C, i1 - i0, 1, ctx->evecs_mass + (size_t)i0 * K, K, x->data + (size_t)i0 * C, C,
+                        0, pt, C);
+        else
+            memset(pt, 0, sizeof(real) * kc);
+#pragma omp barrier
+        size_t o0, o1;
+        slice_of(kc, th, nt, &o0, &o1);
+        for (size_t o = o0; o < o1; o++) {
+            if (nt > 1) {
+                real sum = part[o];
+                for (int q = 1; q < nt; q++) sum += part[(size_t)q * kc + o];
+                xs[o] = sum;
+            }
+            coef[o] = (real)exp(-(double)lam[o / C] * (double)t[o % C]);
             xsd[o] = coef[o] * xs[o];
         }
-    real_gemm_mt(0, 0, V, C, K, 1, ctx->evecs, K, xsd, C, 0,
-              y->data, C);
+#pragma omp barrier
+        if (i1 > i0)
+            real_gemm_1(0, 0, i1 - i0, C, K, 1, ctx->evecs + (size_t)i0 * K, K, xsd, C, 0,
+                        y->data + (size_t)i0 * C, C);
+    }
+    graph_rewind(g, mark);
     y->requires_grad = x->requires_grad || d->time->requires_grad;
     Tensor *in[2] = {x, d->time};
     TapeEntry *e = graph_record_custom(g, &DIFFUSION_OP, y, in, 2);
     if (e) {
-        DiffusionAux *aux = arena_alloc(&g->arena, sizeof *aux);
-        if (!aux) return graph_fail(g, op, y, NULL, "out of memory");
         *aux = (DiffusionAux){ctx, xs, coef};
         e->aux = aux;
     }
@@ -91,13 +130,44 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
     const ShapeCtx *ctx = a->ctx;
     Tensor *x = e->in[0], *t = e->in[1], *y = e->out;
     int V = ctx->nv, K = ctx->k, C = y->cols;
-    real *dxsd = arena_alloc(&g->arena, sizeof(real) * (size_t)K * C);  // (K, C)
-    if (!dxsd) {
+    size_t kc = (size_t)K * C;
+    int T = diffusion_threads(V, K, C);
+    real *dxsd = arena_alloc(&g->arena, sizeof(real) * kc);               // (K, C) Φᵀ ∂ℓ/∂x_d
+    real *dxc = arena_alloc(&g->arena, sizeof(real) * kc);                // (K, C) ⊙ coef
+    real *part = arena_alloc(&g->arena, sizeof(real) * (size_t)T * kc);   // (T, K, C)
+    if (!dxsd || !dxc || !part) {
         graph_fail(g, "diffusion_spectral backward", y, NULL, "out of memory");
         return;
     }
-    real_gemm_mt(1, 0, K, C, V, 1, ctx->evecs, K, y->grad, C, 0,
-              dxsd, C);
+    bool store = false;
+    real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;  // (V, C)
+    if (g->err.failed) return;
+#pragma omp parallel num_threads(T)
+    {
+        int th = omp_get_thread_num(), nt = omp_get_num_threads();
+        int i0 = gemm_mt_split(V, th, nt), i1 = gemm_mt_split(V, th + 1, nt);
+        real *pt = nt == 1 ? dxsd : part + (size_t)th * kc;
+        if (i1 > i0)
+            real_gemm_1(1, 0, K, C, i1 - i0, 1, ctx->evecs + (size_t)i0 * K, K, y->grad + (size_t)i0 * C, C, 0,
+                        pt, C);
+        else
+            memset(pt, 0, sizeof(real) * kc);
+#pragma omp barrier
+        size_t o0, o1;
+        slice_of(kc, th, nt, &o0, &o1);
+        for (size_t o = o0; o < o1; o++) {
+            if (nt > 1) {
+                real sum = part[o];
+                for (int q = 1; q < nt; q++) sum += part[(size_t)q * kc + o];
+                dxsd[o] = sum;
+            }
+            dxc[o] = dxsd[o] * a->coef[o];
+        }
+#pragma omp barrier
+        if (dx && i1 > i0)
+            real_gemm_1(0, 0, i1 - i0, C, K, 1, ctx->evecs_mass + (size_t)i0 * K, K, dxc, C, store ? 0 : 1,
+                        dx + (size_t)i0 * C, C);
+    }
     if (t->requires_grad) {
         real *dt = graph_grad(g, t);
         if (!dt) return;  // out of memory: g->err is set
@@ -109,12 +179,5 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
             }
             dt[c] += (real)acc;
         }
-    }
-    bool store = false;
-    real *dx = x->requires_grad ? graph_grad_store(g, x, &store) : NULL;
-    if (dx) {
-        for (size_t o = 0; o < (size_t)K * C; o++) dxsd[o] *= a->coef[o];
-        real_gemm_mt(0, 0, V, C, K, 1, ctx->evecs_mass, K, dxsd, C,
-                  store ? 0 : 1, dx, C);
     }
 }

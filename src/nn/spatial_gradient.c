@@ -1,6 +1,7 @@
 #include "nn/spatial_gradient.h"
 
 #include <math.h>
+#include <omp.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -146,17 +147,26 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
     real *Y = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
     if (!Y) return graph_fail(g, op, xd, NULL, "out of memory");
     const real *x = xd->data;
-    real_gemm_mt(0, 0, V, C2, C, 1, x, C, acat, C2, 0, Y, C2);
     const GradPair *P = &ctx->grad;
     real *fd = f->data;
-    // Vertex-major: each neighbour's rows of x_d and Y (C and 2C contiguous) are read
-    // whole, which the hardware prefetcher follows; a channel-block-major sweep (slices
-    // in L2) measured slower on FAUST_r's vertex order.
-#pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
-    for (int i = 0; i < V; i++) {
-        for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
-            gf_row_block(P, x, Y, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, S, fd);
-        real_tanh_inplace(fd + (size_t)i * C, C);
+    // One parallel region: each thread computes its block of rows of Y (a single-threaded
+    // GEMM, gemm_mt.h), then after a barrier the sparse pass over the same rows (which
+    // reads Y rows of any vertex). Vertex-major: each neighbour's rows of x_d and Y (C and
+    // 2C contiguous) are read whole, which the hardware prefetcher follows; a
+    // channel-block-major sweep (slices in L2) measured slower on FAUST_r's vertex order.
+    int T = gemm_mt_threads((long)V * C2 * C, V, 64);
+#pragma omp parallel num_threads(T)
+    {
+        int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        int i0 = gemm_mt_split(V, t, nt), i1 = gemm_mt_split(V, t + 1, nt);
+        if (i1 > i0)
+            real_gemm_1(0, 0, i1 - i0, C2, C, 1, x + (size_t)i0 * C, C, acat, C2, 0, Y + (size_t)i0 * C2, C2);
+#pragma omp barrier
+        for (int i = i0; i < i1; i++) {
+            for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
+                gf_row_block(P, x, Y, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, S, fd);
+            real_tanh_inplace(fd + (size_t)i * C, C);
+        }
     }
     graph_rewind(g, mark);
     Tensor *in[3] = {xd, gf->A_re, gf->A_im};
@@ -169,11 +179,12 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
 }
 
 // Row i of the transposed pass, channels [c0, c0 + nb): D = [dgx, dgy, dbre, dbim] (V, 4C)
-// gathered over column i of gradX, gradY. The x_d gradient is stored (store) or added.
+// gathered over column i of gradX, gradY into dy (2C: row i of dY) and, stored (store)
+// or added, dx (C: row i of the x_d gradient, or NULL).
 static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int i, int c0, int nb,
-                                    real *dY, real *dxd, bool store) {
+                                    real *dy, real *dx, bool store) {
     size_t C4 = 4 * (size_t)C;
-    real *dyr = dY + (size_t)i * 2 * C + c0, *dyi = dyr + C;
+    real *dyr = dy + c0, *dyi = dyr + C;
     if (nb == GF_BLOCK) {
         rvec ar0 = rv_splat(0), ar1 = ar0, ai0 = ar0, ai1 = ar0, ax0 = ar0, ax1 = ar0;
         for (int p = T->rowptr[i]; p < T->rowptr[i + 1]; p++) {
@@ -189,14 +200,14 @@ static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int
         }
         rv_store(dyr, ar0), rv_store(dyr + RV_LANES, ar1);
         rv_store(dyi, ai0), rv_store(dyi + RV_LANES, ai1);
-        if (dxd) {
-            real *dx = dxd + (size_t)i * C + c0;
+        if (dx) {
+            real *d = dx + c0;
             if (store) {
-                rv_store(dx, ax0);
-                rv_store(dx + RV_LANES, ax1);
+                rv_store(d, ax0);
+                rv_store(d + RV_LANES, ax1);
             } else {
-                rv_store(dx, rv_load(dx) + ax0);
-                rv_store(dx + RV_LANES, rv_load(dx + RV_LANES) + ax1);
+                rv_store(d, rv_load(d) + ax0);
+                rv_store(d + RV_LANES, rv_load(d + RV_LANES) + ax1);
             }
         }
         return;
@@ -216,65 +227,85 @@ static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int
         dyr[c] = ar[c];
         dyi[c] = ai[c];
     }
-    if (dxd)
-        for (int c = 0; c < nb; c++) {
-            real *dx = dxd + (size_t)i * C + c0 + c;
-            *dx = store ? ax[c] : *dx + ax[c];
-        }
+    if (dx)
+        for (int c = 0; c < nb; c++) dx[c0 + c] = store ? ax[c] : dx[c0 + c] + ax[c];
 }
+
+// Rows per chunk of the backward's transposed pass: the chunk's dY (chunk, 2C) stays in
+// cache for the two GEMMs that consume it.
+#define GF_CHUNK 256
 
 static void gradient_features_backward(Graph *g, TapeEntry *e) {
     const GradFeatAux *a = e->aux;
     const ShapeCtx *ctx = a->ctx;
     Tensor *xd = e->in[0], *Are = e->in[1], *Aim = e->in[2], *f = e->out;
     int V = ctx->nv, C = f->cols, C2 = 2 * C;
-    size_t vc = (size_t)V * C;
-    // D = [dgx, dgy, dbre, dbim] = ds [b_re, b_im, g_x, g_y] per vertex (V, 4C), written
-    // over the saved S (backward runs once); then dY (V, 2C) and the x_d gradient
-    // through the sparse part, gathered over the transposed pattern (no scatter).
-    real *D = a->S;                                            // (V, 4C)
-    real *dY = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
-    if (!dY) {
+    size_t c2c = (size_t)C * C2;
+    real *dre = Are->requires_grad ? graph_grad(g, Are) : NULL;  // (C, C)
+    real *dim = Aim->requires_grad ? graph_grad(g, Aim) : NULL;  // (C, C)
+    bool store = false;
+    real *dxd = xd->requires_grad ? graph_grad_store(g, xd, &store) : NULL;  // (V, C)
+    int T = gemm_mt_threads(2L * V * C2 * C, V, 64);
+    real *dyc = arena_alloc(&g->arena, sizeof(real) * (size_t)T * GF_CHUNK * C2);    // (T, chunk, 2C)
+    real *pdA = dre || dim ? arena_alloc(&g->arena, sizeof(real) * (size_t)T * c2c) : NULL;  // (T, C, 2C)
+    if (g->err.failed || !dyc || ((dre || dim) && !pdA)) {
         graph_fail(g, "gradient_features backward", f, NULL, "out of memory");
         return;
     }
-    const real *df = f->grad, *fd = f->data;
-#pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
-    for (int i = 0; i < V; i++) {
-        size_t o = (size_t)i * C;
-        real *Di = D + 4 * o;
-        for (int c = 0; c < C; c++) {
-            real ds = df[o + c] * (1 - fd[o + c] * fd[o + c]);
-            real gx = Di[c], gy = Di[C + c], bre = Di[2 * C + c], bim = Di[3 * C + c];
-            Di[c] = ds * bre;
-            Di[C + c] = ds * bim;
-            Di[2 * C + c] = ds * gx;
-            Di[3 * C + c] = ds * gy;
-        }
-    }
-    const GradPair *T = &ctx->gradT;
-    bool store = false;
-    real *dxd = xd->requires_grad ? graph_grad_store(g, xd, &store) : NULL;
-#pragma omp parallel for schedule(static) if (vc > NN_PARALLEL_MIN)
-    for (int i = 0; i < V; i++)
-        for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
-            gf_row_block_bwd(T, D, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, dY, dxd, store);
-    real *dre = Are->requires_grad ? graph_grad(g, Are) : NULL;
-    real *dim = Aim->requires_grad ? graph_grad(g, Aim) : NULL;
-    if (dre || dim) {
-        // [dA_re, dA_im] = x_dᵀ dY as one (C, 2C) product (x_d packed once, not twice)
-        real *dA = arena_alloc(&g->arena, sizeof(real) * (size_t)C * C2);  // (C, 2C)
-        if (!dA) {
-            graph_fail(g, "gradient_features backward", f, NULL, "out of memory");
-            return;
-        }
-        real_gemm_mt(1, 0, C, C2, V, 1, xd->data, C, dY, C2, 0, dA, C2);
-        for (int i = 0; i < C; i++)
-            for (int j = 0; j < C; j++) {
-                if (dre) dre[(size_t)i * C + j] += dA[(size_t)i * C2 + j];
-                if (dim) dim[(size_t)i * C + j] += dA[(size_t)i * C2 + C + j];
+    // One parallel region, each thread on its block of rows:
+    // 1. D = [dgx, dgy, dbre, dbim] = ds [b_re, b_im, g_x, g_y] (V, 4C), ds = df (1 − f²),
+    //    written over the saved S (backward runs once);
+    // 2. after a barrier (the pass gathers D rows of any vertex), chunk by chunk: dY of
+    //    the chunk (its rows of [gradXᵀ dbre + gradYᵀ dbim, gradXᵀ dbim − gradYᵀ dbre]) and
+    //    the x_d gradient's sparse part gradXᵀ dgx + gradYᵀ dgy, over the transposed
+    //    pattern (no scatter); then the chunk's dx_d += dY [A_re, A_im]ᵀ and its share of
+    //    [dA_re, dA_im] = x_dᵀ dY (per-thread partials, added in thread order after).
+    real *D = a->S;
+    const real *df = f->grad, *fd = f->data, *x = xd->data;
+    const GradPair *P = &ctx->gradT;
+    int used = T;
+#pragma omp parallel num_threads(T)
+    {
+        int t = omp_get_thread_num(), nt = omp_get_num_threads();
+        if (t == 0) used = nt;
+        int i0 = gemm_mt_split(V, t, nt), i1 = gemm_mt_split(V, t + 1, nt);
+        for (int i = i0; i < i1; i++) {
+            size_t o = (size_t)i * C;
+            real *Di = D + 4 * o;
+            for (int c = 0; c < C; c++) {
+                real ds = df[o + c] * (1 - fd[o + c] * fd[o + c]);
+                real gx = Di[c], gy = Di[C + c], bre = Di[2 * C + c], bim = Di[3 * C + c];
+                Di[c] = ds * bre;
+                Di[C + c] = ds * bim;
+                Di[2 * C + c] = ds * gx;
+                Di[3 * C + c] = ds * gy;
             }
+        }
+#pragma omp barrier
+        real *dY = dyc + (size_t)t * GF_CHUNK * C2;  // (chunk, 2C)
+        real *dAt = pdA ? pdA + (size_t)t * c2c : NULL;
+        int first = 1;
+        for (int c0 = i0; c0 < i1; c0 += GF_CHUNK) {
+            int m = i1 - c0 < GF_CHUNK ? i1 - c0 : GF_CHUNK;
+            for (int i = c0; i < c0 + m; i++)
+                for (int b0 = 0; b0 < C; b0 += GF_BLOCK)
+                    gf_row_block_bwd(P, D, C, i, b0, C - b0 < GF_BLOCK ? C - b0 : GF_BLOCK,
+                                     dY + (size_t)(i - c0) * C2, dxd ? dxd + (size_t)i * C : NULL, store);
+            if (dAt)
+                real_gemm_1(1, 0, C, C2, m, 1, x + (size_t)c0 * C, C, dY, C2, first ? 0 : 1, dAt, C2);
+            if (dxd)
+                real_gemm_1(0, 1, m, C, C2, 1, dY, C2, a->acat, C2, 1, dxd + (size_t)c0 * C, C);
+            first = 0;
+        }
     }
-    if (dxd)
-        real_gemm_mt(0, 1, V, C, C2, 1, dY, C2, a->acat, C2, 1, dxd, C);
+    if (pdA)
+        for (int t = 0; t < used; t++) {
+            if (gemm_mt_split(V, t, used) >= gemm_mt_split(V, t + 1, used)) continue;  // empty block
+            const real *dA = pdA + (size_t)t * c2c;
+            for (int i = 0; i < C; i++)
+                for (int j = 0; j < C; j++) {
+                    if (dre) dre[(size_t)i * C + j] += dA[(size_t)i * C2 + j];
+                    if (dim) dim[(size_t)i * C + j] += dA[(size_t)i * C2 + C + j];
+                }
+        }
 }

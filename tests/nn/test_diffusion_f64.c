@@ -10,6 +10,8 @@
 #include "nn/diffusion.h"
 #include "nn_test_common.h"
 
+#include <omp.h>
+
 typedef struct DCase {
     ShapeCtx *ctx;
     int fused;
@@ -140,12 +142,34 @@ static void test_bad_input(void **s) {
     shape_ctx_free(&ctx);
 }
 
+// Large enough for the threaded kernel (blocks of rows per thread, partial sums added in
+// thread order, several chunks per thread): fused with 1 and with 2 threads against the
+// reference.
+static void test_fused_equals_reference_threads(void **s) {
+    (void)s;
+    int n_v = nn_test_sanitizer() ? 1100 : 2100;
+    ShapeCtx ctx;
+    ParamSet ps;
+    Tensor *in[2];
+    setup(&ctx, &ps, in, n_v, 32, 16);
+    DCase c = {&ctx, 1};
+    for (int threads = 1; threads <= 2; threads++) {
+        omp_set_num_threads(threads);
+        double d = nn_test_fused_vs_ref(diff_loss, in, 2, &c, &c.fused, 1);
+        assert_true(d >= 0 && d < 1e-12);
+    }
+    omp_set_num_threads(2);
+    params_free(&ps);
+    shape_ctx_free(&ctx);
+}
+
 int main(int argc, char **argv) {
     (void)argc;
     nn_test_passive_omp(argv);
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_gradcheck_fused),
         cmocka_unit_test(test_fused_equals_reference),
+        cmocka_unit_test(test_fused_equals_reference_threads),
         cmocka_unit_test(test_clamp),
         cmocka_unit_test(test_limits),
         cmocka_unit_test(test_bad_input),
