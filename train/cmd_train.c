@@ -40,7 +40,7 @@ void openblas_set_num_threads(int);
 
 typedef struct LossRow {
     long step;
-    double lr, total, bij, orth, lap, desc, sup, couple, seconds;
+    double lr, total, bij, orth, lap, desc, sup, couple, orient, seconds;
 } LossRow;
 
 typedef struct LossLog {
@@ -64,11 +64,12 @@ static int loss_write_csv(const LossLog *l, const char *path, DfmError *err) {
     size_t cap = 128 + (size_t)l->n * 160, len = 0;
     char *buf = malloc(cap);
     if (!buf) return dfm_error_set(err, "%s: out of memory", path);
-    len += (size_t)snprintf(buf, cap, "step,lr,loss,bij,orth,lap,desc,sup,couple,seconds\n");
+    len += (size_t)snprintf(buf, cap, "step,lr,loss,bij,orth,lap,desc,sup,couple,orient,seconds\n");
     for (long i = 0; i < l->n; i++) {
         const LossRow *r = &l->rows[i];
-        len += (size_t)snprintf(buf + len, cap - len, "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6f\n", r->step,
-                                r->lr, r->total, r->bij, r->orth, r->lap, r->desc, r->sup, r->couple, r->seconds);
+        len += (size_t)snprintf(buf + len, cap - len, "%ld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.6f\n",
+                                r->step, r->lr, r->total, r->bij, r->orth, r->lap, r->desc, r->sup, r->couple,
+                                r->orient, r->seconds);
     }
     int rc = fs_write_atomic(path, buf, len, err);
     free(buf);
@@ -83,8 +84,8 @@ static void loss_read_csv(LossLog *l, const char *path, long up_to) {
     char *line = strchr(text, '\n');
     while (line && *++line) {
         LossRow r;
-        if (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &r.step, &r.lr, &r.total, &r.bij, &r.orth, &r.lap,
-                   &r.desc, &r.sup, &r.couple, &r.seconds) == 10 &&
+        if (sscanf(line, "%ld,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &r.step, &r.lr, &r.total, &r.bij, &r.orth,
+                   &r.lap, &r.desc, &r.sup, &r.couple, &r.orient, &r.seconds) == 11 &&
             r.step <= up_to)
             loss_push(l, r);
         line = strchr(line, '\n');
@@ -290,6 +291,7 @@ int cmd_train(int argc, char **argv) {
     OpsProvider prov;
     ops_provider_init(&prov, &pctx, cfg.data.cache_dir);
     ShapeData *kept = NULL;
+    double **orient = NULL;  // (ds.n) orientation operators per training shape (loss.w_orient)
     DiffusionNet net;
     memset(&net, 0, sizeof net);
     Adam opt;
@@ -323,6 +325,22 @@ int cmd_train(int argc, char **argv) {
         }
         for (int t = 0; t < ds.n_train; t++)
             if (pipeline_shape_prepare(&kept[ds.train[t]], &ds, ds.train[t], &cfg, &prov, &err)) goto done;
+    }
+    if (!supervised && cfg.loss.w_orient > 0) {
+        // Fixed per shape: computed once (the shape prepared just for it when not kept).
+        orient = calloc((size_t)ds.n, sizeof *orient);
+        if (!orient) {
+            dfm_error_set(&err, "out of memory");
+            goto done;
+        }
+        for (int t = 0; t < ds.n_train; t++) {
+            int i = ds.train[t];
+            ShapeData tmp, *sd = kept ? &kept[i] : &tmp;
+            if (!kept && pipeline_shape_prepare(&tmp, &ds, i, &cfg, &prov, &err)) goto done;
+            int orc = pipeline_orientation_operators(&orient[i], sd, &err);
+            if (!kept) pipeline_shape_release(&tmp, &prov);
+            if (orc) goto done;
+        }
     }
     printf("data ready in %.1f s (%s)\n", (dfm_now_ms() - t_load) / 1000,
            keep ? "operators kept in memory" : "operators fetched per step");
@@ -401,6 +419,10 @@ int cmd_train(int argc, char **argv) {
             x = &tx;
             y = &ty;
         }
+        if (orient) {
+            x->orient = orient[ix], y->orient = orient[iy];
+            x->n_orient = y->n_orient = PIPELINE_N_ORIENT;
+        }
         double lr = adam_current_lr(&opt);
         PipelineStep r;
         double t0 = dfm_now_ms();
@@ -412,7 +434,7 @@ int cmd_train(int argc, char **argv) {
         }
         if (src) goto done;
         step++;
-        LossRow row = {step, lr, r.total, r.bij, r.orth, r.lap, r.desc, r.sup, r.couple, secs};
+        LossRow row = {step, lr, r.total, r.bij, r.orth, r.lap, r.desc, r.sup, r.couple, r.orient, secs};
         if (loss_push(&log, row)) {
             dfm_error_set(&err, "out of memory (loss log)");
             goto done;
@@ -420,8 +442,9 @@ int cmd_train(int argc, char **argv) {
         char extra[200];
         if (supervised) snprintf(extra, sizeof extra, "loss %.4g  lr %.2g", r.total, lr);
         else
-            snprintf(extra, sizeof extra, "loss %.4g (bij %.3g orth %.3g lap %.3g desc %.3g couple %.3g)  lr %.2g",
-                     r.total, r.bij, r.orth, r.lap, r.desc, r.couple, lr);
+            snprintf(extra, sizeof extra,
+                     "loss %.4g (bij %.3g orth %.3g lap %.3g desc %.3g couple %.3g orient %.3g)  lr %.2g", r.total,
+                     r.bij, r.orth, r.lap, r.desc, r.couple, r.orient, lr);
         progress_update(&prog, step, extra);
         if (cfg.train.checkpoint_every > 0 && step % cfg.train.checkpoint_every == 0 && step < total) {
             // The loss log first: a crash between the two leaves a log that is ahead of the
@@ -465,6 +488,9 @@ done:
         for (int i = 0; i < ds.n; i++)
             if (kept[i].shape) pipeline_shape_release(&kept[i], &prov);
     free(kept);
+    if (orient)
+        for (int i = 0; i < ds.n; i++) free(orient[i]);
+    free(orient);
     free(pairs);
     free(log.rows);
     adam_free(&opt);

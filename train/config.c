@@ -71,6 +71,7 @@ static const Field FIELDS[] = {
     NUM("loss", "w_couple", K_REAL, loss.w_couple, 0, 1e12),
     NUM("loss", "tau", K_REAL, loss.tau, 1e-4, 100),
     NUM("loss", "couple_samples", K_INT, loss.couple_samples, 0, 1000000),
+    NUM("loss", "w_orient", K_REAL, loss.w_orient, 0, 1e12),
     ENUM("optim", "type", optim.type, OPTIM_NAMES),
     NUM("optim", "lr", K_REAL, optim.lr, 1e-12, 10),
     NUM("optim", "beta1", K_REAL, optim.beta1, 0, 0.999999),

@@ -11,7 +11,8 @@
 //   data:   dir, train_list, test_list, cache_dir
 //   model:  width, n_blocks, mlp_hidden, dropout, out_features, k_eig, input, n_descr
 //   fmap:   k, mu, mask, both_directions
-//   loss:   type, w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples
+//   loss:   type, w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples,
+//           w_orient
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
 //   train:  steps, epochs, checkpoint_every, seed, threads, log_every, out_dir, augment,
 //           augment_axis
@@ -64,6 +65,7 @@ typedef struct DfmConfig {
         double w_couple;     // unsupervised: weight of the FM / soft-point-map coupling (0 = off)
         double tau;          // its softmax temperature on normalised features (0.07)
         int couple_samples;  // vertices sampled per shape per step for it (1000; 0 = all)
+        double w_orient;     // unsupervised: orientation preservation with fixed WKS operators (0 = off)
     } loss;
     struct {
         int type;  // CfgOptim

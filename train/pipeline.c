@@ -7,6 +7,7 @@
 #include "core/timer.h"
 #include "core/arena.h"
 #include "fmap/coupling.h"
+#include "fmap/axiomatic.h"
 #include "fmap/fmap_gt.h"
 #include "fmap/losses.h"
 #include "geom/descriptors.h"
@@ -88,6 +89,57 @@ int pipeline_shape_prepare(ShapeData *sd, const Dataset *ds, int i, const DfmCon
     free(tmp);
     if (rc) pipeline_shape_release(sd, prov);
     return rc;
+}
+
+int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, DfmError *err) {
+    *ops_out = NULL;
+    int V = sd->ops.nv, k = sd->k, ne = 5 * PIPELINE_N_ORIENT, p = PIPELINE_N_ORIENT;
+    double *wks = malloc(sizeof(double) * (size_t)V * ne);
+    double *descr = malloc(sizeof(double) * (size_t)V * p);
+    double *ops = malloc(sizeof(double) * (size_t)p * k * k);
+    int rc = (!wks || !descr || !ops) ? dfm_error_set(err, "shape '%s': out of memory", sd->shape->name) : 0;
+    if (!rc) rc = geom_wks(wks, sd->ops.evals, sd->ops.evecs, V, k, ne, err);
+    if (!rc) {
+        for (int c = 0; c < p; c++) {
+            double ss = 0;
+            for (int v = 0; v < V; v++) {
+                double f = wks[(size_t)v * ne + 5 * c];
+                descr[(size_t)v * p + c] = f;
+                ss += sd->ops.mass[v] * f * f;
+            }
+            double inv = ss > 0 ? 1 / sqrt(ss) : 0;
+            for (int v = 0; v < V; v++) descr[(size_t)v * p + c] *= inv;
+        }
+        FmapBasis b = pipeline_basis(sd);
+        rc = fmap_orientation_operators(ops, &b, &sd->shape->mesh, descr, p, k, err);
+    }
+    if (!rc)
+        for (int f = 0; f < p; f++) {  // exactly antisymmetric, as the operator is in the continuum
+            double *o = ops + (size_t)f * k * k;
+            for (int i = 0; i < k; i++)
+                for (int j = i; j < k; j++) {
+                    double a = 0.5 * (o[i * k + j] - o[j * k + i]);
+                    o[i * k + j] = a, o[j * k + i] = -a;
+                }
+        }
+    free(wks);
+    free(descr);
+    if (rc) {
+        free(ops);
+        return rc;
+    }
+    *ops_out = ops;
+    return 0;
+}
+
+// The orientation operators of a shape as a constant (n·k, k) tensor for
+// fmap_loss_descriptor_commutativity.
+static Tensor *orientation_tensor(Graph *g, const ShapeData *sd) {
+    int k = sd->k, n = sd->n_orient;
+    Tensor *t = graph_tensor(g, n * k, k, "orientation operators");
+    if (t)
+        for (size_t i = 0; i < (size_t)n * k * k; i++) t->data[i] = (real)sd->orient[i];
+    return t;
 }
 
 FmapBasis pipeline_basis(const ShapeData *sd) {
@@ -183,6 +235,9 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
         SurfmnetShape sy = {y->ops.evecs, y->ops.k, y->ops.mass, y->ops.evals, fy};
         SurfmnetTerms terms;
         bool any_surfmnet = w.bij > 0 || w.orth > 0 || w.lap > 0 || w.desc > 0;
+        if (cfg->loss.w_orient > 0 && (!x->orient || !y->orient || x->n_orient != y->n_orient))
+            return dfm_error_set(err, "pair %s -> %s: loss.w_orient > 0 but the orientation operators were not prepared",
+                                 x->shape->name, y->shape->name);
         if (any_surfmnet) {
             loss = fmap_loss_surfmnet(g, cxy, cyx, &sx, &sy, &w, data_rng, &terms);
             res->bij = terms.bij;
@@ -194,6 +249,15 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
             Tensor *lc = pipeline_coupling_loss(g, cxy, cyx, x, fx, y, fy, cfg, data_rng);
             if (lc) res->couple = lc->data[0];
             Tensor *wl = lc ? ag_scale(g, lc, cfg->loss.w_couple) : NULL;
+            loss = loss ? (wl ? ag_add(g, loss, wl) : NULL) : wl;
+        }
+        if (cfg->loss.w_orient > 0 && (loss || !any_surfmnet)) {
+            // Σ_f ‖C_xy O^x_f − O^y_f C_xy‖² + ‖C_yx O^y_f − O^x_f C_yx‖², as descriptor
+            // commutativity with constant operators.
+            Tensor *ox = orientation_tensor(g, x), *oy = orientation_tensor(g, y);
+            Tensor *lo = ox && oy ? fmap_loss_descriptor_commutativity(g, cxy, cyx, ox, oy) : NULL;
+            if (lo) res->orient = lo->data[0];
+            Tensor *wl = lo ? ag_scale(g, lo, cfg->loss.w_orient) : NULL;
             loss = loss ? (wl ? ag_add(g, loss, wl) : NULL) : wl;
         }
     } else if (cxy) {

@@ -29,12 +29,24 @@ typedef struct ShapeData {
     int c_in;
     real *evecs_mass_k;  // (V, k) first k columns of diag(M) Φ, for A = Φᵀ M F
     int k;               // fmap.k
+    const double *orient;  // (n_orient, k, k) orientation operators (loss.w_orient > 0), not owned;
+    int n_orient;          // set by the caller from pipeline_orientation_operators
 } ShapeData;
 
 // Prepares shape i (its mesh must be loaded). Returns 0 or -1 with err.
 int pipeline_shape_prepare(ShapeData *sd, const Dataset *ds, int i, const DfmConfig *cfg, const OpsProvider *prov,
                            DfmError *err);
 void pipeline_shape_release(ShapeData *sd, const OpsProvider *prov);
+
+// The orientation operators of a prepared shape for the loss.w_orient term: O_f =
+// Φᵀ M ⟨n × ∇f, ∇ ·⟩ Φ (fmap_orientation_operators, axiomatic.h) of PIPELINE_N_ORIENT fixed
+// WKS descriptors (every 5th of 100 energies over the first fmap.k eigenpairs, as pyFM's
+// descriptors; each scaled to unit mass-weighted L2 norm), made exactly antisymmetric. They
+// change sign under an orientation-reversing (mirror) map, so Σ_f ‖C O^x_f − O^y_f C‖² is
+// small for a map that keeps left and right and large for a flipped one (Ren et al. 2018).
+// Outputs: *ops_out malloc'd (PIPELINE_N_ORIENT, k, k). Returns 0 or -1 with err.
+#define PIPELINE_N_ORIENT 20
+int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, DfmError *err);
 
 // The spectral basis view used by point maps and ZoomOut.
 FmapBasis pipeline_basis(const ShapeData *sd);
@@ -47,7 +59,7 @@ Tensor *pipeline_forward(Graph *g, DiffusionNet *net, const ShapeData *sd, const
 // The loss terms of one step (unweighted SURFMNet terms, or the supervised loss) and the
 // time of the forward (both shapes, FM layer, loss) and of the backward + Adam update.
 typedef struct PipelineStep {
-    double total, bij, orth, lap, desc, sup, couple;
+    double total, bij, orth, lap, desc, sup, couple, orient;
     double fwd_ms, bwd_ms;
 } PipelineStep;
 

@@ -121,7 +121,7 @@ static void test_directions(void **state) {
     assert_int_equal(system(cmd), 0);
 }
 
-// Runs `steps` coupling-only training steps on demo shapes 0 → 2 of a small network; returns
+// Runs `steps` coupling (+ a little orientation) training steps on demo shapes 0 → 2 of a small network; returns
 // the coupling value of the first and last step and the last total.
 static void coupling_steps(const char *dir, int steps, double *first, double *last, double *total) {
     char cache[160];
@@ -144,6 +144,21 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
     ShapeData x, y;
     if (pipeline_shape_prepare(&x, &ds, 0, &cfg, &prov, &err) || pipeline_shape_prepare(&y, &ds, 2, &cfg, &prov, &err))
         fail_msg("%s", err.msg);
+    // The orientation term rides along at a small weight (it must run, be finite and repeat).
+    cfg.loss.w_orient = 1e-6;
+    double *ox, *oy;
+    if (pipeline_orientation_operators(&ox, &x, &err) || pipeline_orientation_operators(&oy, &y, &err))
+        fail_msg("%s", err.msg);
+    for (int f = 0; f < PIPELINE_N_ORIENT; f++)  // exactly antisymmetric, not zero
+        for (int i = 0; i < cfg.fmap.k; i++) {
+            assert_true(ox[(f * cfg.fmap.k + i) * cfg.fmap.k + i] == 0);
+            for (int j = 0; j < cfg.fmap.k; j++)
+                assert_true(ox[(f * cfg.fmap.k + i) * cfg.fmap.k + j] == -ox[(f * cfg.fmap.k + j) * cfg.fmap.k + i]);
+        }
+    double on = 0;
+    for (int i = 0; i < PIPELINE_N_ORIENT * cfg.fmap.k * cfg.fmap.k; i++) on += fabs(ox[i]);
+    assert_true(on > 1e-3);
+    x.orient = ox, y.orient = oy, x.n_orient = y.n_orient = PIPELINE_N_ORIENT;
     DiffusionNet net;
     if (diffusion_net_init(&net, pipeline_net_config(&cfg), pipeline_input_channels(&cfg), 5, &err)) fail_msg("%s", err.msg);
     AdamConfig ac = adam_default_config();
@@ -159,9 +174,18 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
         if (pipeline_train_step(&g, &net, &opt, &cfg, &x, &y, &rng, &r, &err)) fail_msg("%s", err.msg);
         assert_true(isfinite(r.couple) && r.couple > 0);
         assert_true(r.bij == 0 && r.orth == 0 && r.desc == 0);
+        assert_true(isfinite(r.orient) && r.orient > 0);
+        assert_true(fabs(r.total - (r.couple + 1e-6 * r.orient)) <= 1e-5 * r.total);  // the weighted sum
         if (s == 0) *first = r.couple;
         *last = r.couple, *total = r.total;
     }
+    // Without the operators the term is an error, not a silent zero.
+    x.orient = NULL;
+    PipelineStep r;
+    assert_int_equal(pipeline_train_step(&g, &net, &opt, &cfg, &x, &y, &rng, &r, &err), -1);
+    assert_non_null(strstr(err.msg, "orientation operators"));
+    free(ox);
+    free(oy);
     graph_free(&g);
     adam_free(&opt);
     diffusion_net_free(&net);
@@ -183,7 +207,7 @@ static void test_coupling_training(void **state) {
     double f1, l1, t1, f2, l2, t2;
     coupling_steps(dir, steps, &f1, &l1, &t1);
     coupling_steps(dir, steps, &f2, &l2, &t2);
-    print_message("coupling-only training, %d steps: %.4g -> %.4g\n", steps, f1, l1);
+    print_message("coupling (+ 1e-6 orientation) training, %d steps: coupling %.4g -> %.4g\n", steps, f1, l1);
     assert_true(l1 < 0.9 * f1);  // a wrong gradient sign would raise it
     assert_true(f1 == f2 && l1 == l2 && t1 == t2);  // same seeds, same numbers
     char cmd[256];
