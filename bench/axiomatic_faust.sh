@@ -45,7 +45,11 @@ for v in "${vs[@]}"; do
   read -r n mfm dfm mzo dzo flips cpu <<< "$stats"
   printf "%-10s pairs %d | before ZoomOut: mean %s median %s | after: mean %s median %s | pairs > 10: %s | CPU per pair (median) %s ms\n" \
     "$name" "$n" "$mfm" "$dfm" "$mzo" "$dzo" "$flips" "$cpu"
-  line="$line ${name}_mean_fm=$mfm ${name}_mean_zo=$mzo ${name}_median_zo=$dzo ${name}_flips=$flips ${name}_pair_cpu_ms=$cpu"
+  # pyFM's protocol: per pair + the per-mesh cost amortised (20 meshes over the pairs), CPU.
+  mesh_cpu=$(grep -h "per-mesh precompute" "$out"/shard1-9.log | sed -E 's/.* ([0-9.]+) ms CPU.*/\1/')
+  ratio=$(awk -v c="$cpu" -v m="$mesh_cpu" -v n="$n" 'BEGIN { printf "%.1f", (4000 + 350 * 20 / n) / (c + m * 20 / n) }')
+  echo "$name: vs pyFM ${ratio}x (CPU per pair ${cpu} ms + ${mesh_cpu} ms per mesh x 20 / $n, one thread each)"
+  line="$line ${name}_mean_fm=$mfm ${name}_mean_zo=$mzo ${name}_median_zo=$dzo ${name}_flips=$flips ${name}_pair_cpu_ms=$cpu ${name}_pyfm_ratio_cpu=$ratio"
 done
 echo "comparator: pyFM (WKS + FM + ZoomOut) on these 190 pairs, measured on this machine (issue 5): mean 12.6, median 5.0, ~4000 ms per pair + 350 ms per mesh"
 echo "$line"
