@@ -4,6 +4,7 @@
 #include <omp.h>
 #include <stdio.h>
 #include <string.h>
+#include <immintrin.h>
 
 #include "autograd/gemm_mt.h"
 #include "autograd/ops.h"
@@ -74,6 +75,17 @@ static inline rvec rv_splat(real x) {
     for (int l = 0; l < RV_LANES; l++) v[l] = x;
     return v;
 }
+// a b + c in one rounding (AVX2 FMA): half the arithmetic instructions of the sparse
+// passes' multiply-adds (without it GCC keeps them separate, as ISO C asks).
+static inline rvec rv_fma(rvec a, rvec b, rvec c) {
+#if defined(__FMA__) && defined(DFM_REAL_DOUBLE)
+    return (rvec)_mm256_fmadd_pd((__m256d)a, (__m256d)b, (__m256d)c);
+#elif defined(__FMA__)
+    return (rvec)_mm256_fmadd_ps((__m256)a, (__m256)b, (__m256)c);
+#else
+    return a * b + c;
+#endif
+}
 
 // Row i of the forward sparse pass, channels [c0, c0 + nb): gathers x_d (V, C) and
 // Y = [Y_re, Y_im] (V, 2C) over row i of the merged pattern; writes row i of S (V, 4C)
@@ -88,14 +100,14 @@ static inline void gf_row_block(const GradPair *P, const real *X, const real *Y,
         for (int p = P->rowptr[i]; p < P->rowptr[i + 1]; p++) {
             const real *xj = X + (size_t)P->colind[p] * C + c0;
             const real *yj = Y + (size_t)P->colind[p] * C2 + c0;
-            rvec wx = rv_splat(P->wx[p]), wy = rv_splat(P->wy[p]);
+            rvec wx = rv_splat(P->wx[p]), wy = rv_splat(P->wy[p]), nwy = rv_splat(-P->wy[p]);
             rvec x0 = rv_load(xj), x1 = rv_load(xj + RV_LANES);
             rvec r0 = rv_load(yj), r1 = rv_load(yj + RV_LANES);
             rvec m0 = rv_load(yj + C), m1 = rv_load(yj + C + RV_LANES);
-            ax0 += wx * x0, ax1 += wx * x1;
-            ay0 += wy * x0, ay1 += wy * x1;
-            ar0 += wx * r0 - wy * m0, ar1 += wx * r1 - wy * m1;
-            ai0 += wy * r0 + wx * m0, ai1 += wy * r1 + wx * m1;
+            ax0 = rv_fma(wx, x0, ax0), ax1 = rv_fma(wx, x1, ax1);
+            ay0 = rv_fma(wy, x0, ay0), ay1 = rv_fma(wy, x1, ay1);
+            ar0 = rv_fma(nwy, m0, rv_fma(wx, r0, ar0)), ar1 = rv_fma(nwy, m1, rv_fma(wx, r1, ar1));
+            ai0 = rv_fma(wx, m0, rv_fma(wy, r0, ai0)), ai1 = rv_fma(wx, m1, rv_fma(wy, r1, ai1));
         }
         rv_store(si, ax0), rv_store(si + RV_LANES, ax1);
         rv_store(si + C, ay0), rv_store(si + C + RV_LANES, ay1);
@@ -189,14 +201,14 @@ static inline void gf_row_block_bwd(const GradPair *T, const real *D, int C, int
         rvec ar0 = rv_splat(0), ar1 = ar0, ai0 = ar0, ai1 = ar0, ax0 = ar0, ax1 = ar0;
         for (int p = T->rowptr[i]; p < T->rowptr[i + 1]; p++) {
             const real *dj = D + (size_t)T->colind[p] * C4 + c0;
-            rvec wx = rv_splat(T->wx[p]), wy = rv_splat(T->wy[p]);
+            rvec wx = rv_splat(T->wx[p]), wy = rv_splat(T->wy[p]), nwy = rv_splat(-T->wy[p]);
             rvec gx0 = rv_load(dj), gx1 = rv_load(dj + RV_LANES);
             rvec gy0 = rv_load(dj + C), gy1 = rv_load(dj + C + RV_LANES);
             rvec br0 = rv_load(dj + 2 * C), br1 = rv_load(dj + 2 * C + RV_LANES);
             rvec bi0 = rv_load(dj + 3 * C), bi1 = rv_load(dj + 3 * C + RV_LANES);
-            ar0 += wx * br0 + wy * bi0, ar1 += wx * br1 + wy * bi1;
-            ai0 += wx * bi0 - wy * br0, ai1 += wx * bi1 - wy * br1;
-            ax0 += wx * gx0 + wy * gy0, ax1 += wx * gx1 + wy * gy1;
+            ar0 = rv_fma(wy, bi0, rv_fma(wx, br0, ar0)), ar1 = rv_fma(wy, bi1, rv_fma(wx, br1, ar1));
+            ai0 = rv_fma(nwy, br0, rv_fma(wx, bi0, ai0)), ai1 = rv_fma(nwy, br1, rv_fma(wx, bi1, ai1));
+            ax0 = rv_fma(wy, gy0, rv_fma(wx, gx0, ax0)), ax1 = rv_fma(wy, gy1, rv_fma(wx, gx1, ax1));
         }
         rv_store(dyr, ar0), rv_store(dyr + RV_LANES, ar1);
         rv_store(dyi, ai0), rv_store(dyi + RV_LANES, ai1);
