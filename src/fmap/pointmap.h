@@ -61,10 +61,14 @@ int fmap_C_from_pointmap(double *c_xy, const int *p2p_yx, int k_y, int k_x, cons
 // grouped once into compact clusters (farthest-point seeds, Voronoi cells, in the spectral
 // embedding of x); a query then visits only the clusters that the triangle inequality
 // cannot exclude: with centroid c and radius ρ, every member r has ‖q − r‖ ≥ ‖q − c‖ − ρ, and
-// individually ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|. All distances are exact double row distances
-// (the same as fmap_nn_search re-ranks with) and the bounds carry a slack far above their
-// rounding error, so the result is identical to fmap_nn_search's, ties included (smallest
-// reference index); only the work depends on the clusters and the guesses.
+// individually ‖q − r‖ ≥ |‖q − c‖ − ‖r − c‖|. The centroid distances of a block of 64
+// queries come from one float GEMM (scores ‖c‖² − 2 q·c, lowered by the rigorous rounding
+// bound of fmap_nn_search); only the few clusters that survive get exact double distances.
+// Row distances are the exact double ones fmap_nn_search re-ranks with, and every bound
+// carries a slack far above its rounding error, so the result is identical to
+// fmap_nn_search's, ties included (smallest reference index); only the work depends on the
+// clusters and the guesses. On FAUST_r (5k vertices, V/20 clusters, ZoomOut step 5) a query
+// computes ~25-50 row distances instead of 5000.
 typedef struct FmapNNClusters {
     int n;       // points clustered (the reference rows)
     int m;       // clusters
