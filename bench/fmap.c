@@ -13,7 +13,8 @@
 //           it also checks dfm's C against its float64 result.
 //  (SURFMNet loss forward + backward on the layer's maps and the 5k-vertex features: printed.)
 //  p2p      point map y → x from C_gt (k = 30), fmap_pointmap_from_C (pointmap.h).
-//  zoomout  ZoomOut 35 → 110, step 5, all vertices, from C_gt (k = 35), fmap_zoomout.
+//  zoomout  ZoomOut 35 → 110, step 5, all vertices, from C_gt (k = 35), fmap_zoomout, against the
+//           same ZoomOut with brute-force searches (zoomout_brute_ms, the same maps).
 // Medians over repetitions. Last line: "bench fmap: layer_ms=… p2p_ms=… zoomout_ms=…".
 #include <lapacke.h>
 #include <math.h>
@@ -391,12 +392,31 @@ int main(int argc, char **argv) {
     double zoomout_ms = median(tz, NREP_ZO);
     printf("zoomout: %d -> %d step %d, all vertices: %.1f ms (median of %d)\n", zp.k_init, zp.k_final, zp.step,
            zoomout_ms, NREP_ZO);
+    // Comparator in the same run: every search by brute force (the same maps).
+    ZoomOutParams zb = zp;
+    zb.brute_force = 1;
+    int *p2p_b = malloc(sizeof(int) * y.m.nv);
+    for (int r = 0; r < NREP_ZO; r++) {
+        double s = dfm_now_ms();
+        if (fmap_zoomout(NULL, p2p_b, cgt35, &bx, &by, &zb, &err)) {
+            fprintf(stderr, "bench fmap: %s\n", err.msg);
+            return 1;
+        }
+        tz[r] = dfm_now_ms() - s;
+    }
+    double zoomout_brute_ms = median(tz, NREP_ZO);
+    int zo_diff = 0;
+    for (int v = 0; v < y.m.nv; v++) zo_diff += p2p_b[v] != p2p[v];
+    printf("zoomout with brute-force searches: %.1f ms (median of %d): warm-started searches %.1fx faster, %d of %d "
+           "matches differ\n", zoomout_brute_ms, NREP_ZO, zoomout_brute_ms / zoomout_ms, zo_diff, y.m.nv);
+    free(p2p_b);
 
     printf("bench fmap: layer_ms=%.3f p2p_ms=%.2f zoomout_ms=%.1f layer_resolvent_ms=%.3f naive_layer_ms=%.3f "
            "ratio_naive=%.2f torch_loop_ms=%.3f ratio_torch_loop=%.1f torch_batched_ms=%.3f ratio_torch_batched=%.1f "
-           "surfmnet_ms=%.2f\n",
+           "surfmnet_ms=%.2f zoomout_brute_ms=%.1f ratio_zoomout_brute=%.2f\n",
            layer_ms, p2p_ms, zoomout_ms, layer_res_ms, naive_ms, naive_ms / layer_ms, torch_loop,
-           torch_loop / layer_ms, torch_batched, torch_batched / layer_ms, surf_ms);
+           torch_loop / layer_ms, torch_batched, torch_batched / layer_ms, surf_ms, zoomout_brute_ms,
+           zoomout_brute_ms / zoomout_ms);
     graph_free(&gr);
     free(ld), free(fx), free(fy), free(p2p), free(czo);
     mesh_free(&x.m), mesh_free(&y.m);
