@@ -114,13 +114,20 @@ int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, DfmErr
         rc = fmap_orientation_operators(ops, &b, &sd->shape->mesh, descr, p, k, err);
     }
     if (!rc)
-        for (int f = 0; f < p; f++) {  // exactly antisymmetric, as the operator is in the continuum
-            double *o = ops + (size_t)f * k * k;
+        for (int f = 0; f < p; f++) {
+            // Exactly antisymmetric, as the operator is in the continuum; then unit Frobenius
+            // norm, so a mirrored map costs about 4 per operator and direction whatever the
+            // descriptors' gradient magnitudes (unnormalised, the term dwarfs the others and
+            // drives C to 0).
+            double *o = ops + (size_t)f * k * k, ss = 0;
             for (int i = 0; i < k; i++)
                 for (int j = i; j < k; j++) {
                     double a = 0.5 * (o[i * k + j] - o[j * k + i]);
                     o[i * k + j] = a, o[j * k + i] = -a;
+                    ss += 2 * a * a;
                 }
+            double inv = ss > 0 ? 1 / sqrt(ss) : 0;
+            for (int i = 0; i < k * k; i++) o[i] *= inv;
         }
     free(wks);
     free(descr);

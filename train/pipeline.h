@@ -41,7 +41,8 @@ void pipeline_shape_release(ShapeData *sd, const OpsProvider *prov);
 // The orientation operators of a prepared shape for the loss.w_orient term: O_f =
 // Φᵀ M ⟨n × ∇f, ∇ ·⟩ Φ (fmap_orientation_operators, axiomatic.h) of PIPELINE_N_ORIENT fixed
 // WKS descriptors (every 5th of 100 energies over the first fmap.k eigenpairs, as pyFM's
-// descriptors; each scaled to unit mass-weighted L2 norm), made exactly antisymmetric. They
+// descriptors; each scaled to unit mass-weighted L2 norm), made exactly antisymmetric and
+// scaled to unit Frobenius norm. They
 // change sign under an orientation-reversing (mirror) map, so Σ_f ‖C O^x_f − O^y_f C‖² is
 // small for a map that keeps left and right and large for a flipped one (Ren et al. 2018).
 // Outputs: *ops_out malloc'd (PIPELINE_N_ORIENT, k, k). Returns 0 or -1 with err.
