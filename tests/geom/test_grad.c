@@ -16,7 +16,6 @@
 
 #include "core/npy.h"
 #include "core/rng.h"
-#include "core/timer.h"
 #include "geom/frames.h"
 #include "geom/grad_ops.h"
 #include "geom/normals.h"
@@ -264,31 +263,11 @@ static void test_against_numpy(void **state) {
     mesh_free(&m);
 }
 
-// Speed: normals + frames + grad of a 10k-vertex sphere, well under 20 ms in release.
-static void test_speed(void **state) {
-    (void)state;
-    Mesh m = {0};
-    DfmError err = {0};
-    assert_int_equal(shapes_icosphere(&m, 5, 1.0, &err), 0);
-    double best = 1e9;
-    for (int rep = 0; rep < 3; rep++) {
-        double t0 = dfm_now_ms();
-        Built b;
-        build(&b, &m);
-        double t = dfm_now_ms() - t0;
-        if (t < best) best = t;
-        built_free(&b);
-    }
-    print_message("normals+frames+grad, %d vertices: %.2f ms\n", m.nv, best);
-    if (!getenv("DFM_SANITIZER")) assert_true(best < 40.0);
-    mesh_free(&m);
-}
-
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_plane_linear),   cmocka_unit_test(test_constants_and_pattern),
         cmocka_unit_test(test_sphere_tangent), cmocka_unit_test(test_rigid_invariance),
-        cmocka_unit_test(test_against_numpy),  cmocka_unit_test(test_speed),
+        cmocka_unit_test(test_against_numpy),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

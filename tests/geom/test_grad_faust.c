@@ -1,7 +1,8 @@
 // DiffusionNet operators on real FAUST_r shapes (normalised to unit area): frames orthonormal
 // and right-handed, gradient rows annihilate constants, the gradient of a linear function
 // matches its tangential projection (up to curvature and the regulariser), magnitudes are
-// invariant to a rigid motion, and normals + frames + gradX/gradY take well under 20 ms.
+// invariant to a rigid motion. (The time of normals + frames + gradX/gradY is printed only:
+// speed is measured by bench/run operators, not asserted by tests on a shared machine.)
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -142,7 +143,6 @@ static void test_faust_operators(void **state) {
     assert_true(rel < 0.08);
     assert_true(rel10 < rel);
     assert_true(worst < 1e-9);
-    if (!getenv("DFM_SANITIZER")) assert_true(best < 20.0);
     free(f);
     free(gx);
     free(gy);

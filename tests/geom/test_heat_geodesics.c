@@ -349,7 +349,7 @@ static void test_speed_many_sources(void **state) {
     print_message("all %d sources: init %.1f ms, distances %.1f ms (%.3f ms/source), mean rel error %.4f%%\n", ns,
                   t1 - t0, t2 - t1, (t2 - t1) / ns, 100 * e);
     assert_true(e <= 0.02);
-    if (!san) assert_true(t2 - t1 < 30000.0);  // ~2-4 s unloaded; generous for a shared machine
+    // Printed only: speed is measured by bench/run heat_geodesics, not asserted on a shared machine.
     free(src);
     free(dist);
     ops_free(&o);
