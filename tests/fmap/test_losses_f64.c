@@ -21,23 +21,9 @@
 #include "fmap/fmap_gt.h"
 #include "fmap/fmap_layer.h"
 #include "fmap/losses.h"
+#include "random_basis.h"
 
 static int sanitizer(void) { return getenv("DFM_SANITIZER") != NULL; }
-
-// A random mass (V) and an M-orthonormal basis Φ (V, k): QR of M^{1/2} G, then M^{-1/2}.
-static void random_basis(double *phi, double *mass, int nv, int k, Rng *rng) {
-    for (int v = 0; v < nv; v++) mass[v] = (0.5 + rng_uniform(rng)) / nv;
-    double *q = malloc(sizeof(double) * (size_t)nv * k);  // (V, k) column-major
-    double *tau = malloc(sizeof(double) * k);
-    for (int j = 0; j < k; j++)
-        for (int v = 0; v < nv; v++) q[(size_t)j * nv + v] = sqrt(mass[v]) * rng_normal(rng);
-    assert_int_equal(LAPACKE_dgeqrf(LAPACK_COL_MAJOR, nv, k, q, nv, tau), 0);
-    assert_int_equal(LAPACKE_dorgqr(LAPACK_COL_MAJOR, nv, k, k, q, nv, tau), 0);
-    for (int v = 0; v < nv; v++)
-        for (int j = 0; j < k; j++) phi[(size_t)v * k + j] = q[(size_t)j * nv + v] / sqrt(mass[v]);
-    free(q);
-    free(tau);
-}
 
 // ---- direct values -------------------------------------------------------------------------
 

@@ -48,6 +48,18 @@ static real *spectral_descr(const ShapeData *sd, const double *params) {
     return a;
 }
 
+// Opens the demo dataset in dir and prepares shapes 0 (x) and 2 (y) under cfg.
+static void open_demo_pair(Dataset *ds, OpsProviderCtx *pctx, OpsProvider *prov, ShapeData *x, ShapeData *y,
+                           const char *dir, const char *cache, const DfmConfig *cfg) {
+    DfmError err = {0};
+    ops_provider_init(prov, pctx, cache);
+    int which[2] = {0, 2};
+    if (dataset_open(ds, dir, "train.txt", "test.txt", &err) || dataset_load(ds, which, 2, true, &err))
+        fail_msg("%s", err.msg);
+    if (pipeline_shape_prepare(x, ds, 0, cfg, prov, &err) || pipeline_shape_prepare(y, ds, 2, cfg, prov, &err))
+        fail_msg("%s", err.msg);
+}
+
 static void test_directions(void **state) {
     (void)state;
     char dir[128], cache[160];
@@ -65,13 +77,8 @@ static void test_directions(void **state) {
     Dataset ds;
     OpsProviderCtx pctx;
     OpsProvider prov;
-    ops_provider_init(&prov, &pctx, cache);
-    int which[2] = {0, 2};
-    if (dataset_open(&ds, dir, "train.txt", "test.txt", &err) || dataset_load(&ds, which, 2, true, &err))
-        fail_msg("%s", err.msg);
     ShapeData x, y;
-    if (pipeline_shape_prepare(&x, &ds, 0, &cfg, &prov, &err) || pipeline_shape_prepare(&y, &ds, 2, &cfg, &prov, &err))
-        fail_msg("%s", err.msg);
+    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
     // Template parameters of the (shuffled) vertices, regenerated from the same options.
     Mesh mx, my;
     double *ux, *uy;
@@ -137,13 +144,8 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
     Dataset ds;
     OpsProviderCtx pctx;
     OpsProvider prov;
-    ops_provider_init(&prov, &pctx, cache);
-    int which[2] = {0, 2};
-    if (dataset_open(&ds, dir, "train.txt", "test.txt", &err) || dataset_load(&ds, which, 2, true, &err))
-        fail_msg("%s", err.msg);
     ShapeData x, y;
-    if (pipeline_shape_prepare(&x, &ds, 0, &cfg, &prov, &err) || pipeline_shape_prepare(&y, &ds, 2, &cfg, &prov, &err))
-        fail_msg("%s", err.msg);
+    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
     // The orientation term rides along at a small weight (it must run, be finite and repeat).
     cfg.loss.w_orient = 1e-6;
     double *ox, *oy;
