@@ -72,6 +72,28 @@ static inline void slice_of(size_t n, int t, int T, size_t *o0, size_t *o1) {
     *o1 = n * (size_t)(t + 1) / (size_t)T;
 }
 
+// Inside a parallel region of nt threads, thread th (rows [i0, i1) of V): out (K, C) =
+// basis[rows]ᵀ src[rows] summed over the threads. Each thread writes its partial into
+// part (T, K, C) (or straight into out when alone), then, after a barrier, adds the partials
+// in thread order over its slice [*o0, *o1) of the K·C entries, which it owns afterwards.
+static void project_rows_summed(real *out, real *part, const real *basis, const real *src, int K, int C, int i0,
+                                int i1, int th, int nt, size_t *o0, size_t *o1) {
+    size_t kc = (size_t)K * C;
+    real *pt = nt == 1 ? out : part + (size_t)th * kc;
+    if (i1 > i0)
+        real_gemm_1(1, 0, K, C, i1 - i0, 1, basis + (size_t)i0 * K, K, src + (size_t)i0 * C, C, 0, pt, C);
+    else
+        memset(pt, 0, sizeof(real) * kc);
+#pragma omp barrier
+    slice_of(kc, th, nt, o0, o1);
+    if (nt > 1)
+        for (size_t o = *o0; o < *o1; o++) {
+            real sum = part[o];
+            for (int q = 1; q < nt; q++) sum += part[(size_t)q * kc + o];
+            out[o] = sum;
+        }
+}
+
 Tensor *diffusion_forward(Graph *g, const Diffusion *d, const ShapeCtx *ctx, Tensor *x) {
     const char *op = "diffusion_spectral";
     if (!check(g, op, d, ctx, x)) return NULL;
@@ -91,21 +113,9 @@ Tensor *diffusion_forward(Graph *g, const Diffusion *d, const ShapeCtx *ctx, Ten
     {
         int th = omp_get_thread_num(), nt = omp_get_num_threads();
         int i0 = gemm_mt_split(V, th, nt), i1 = gemm_mt_split(V, th + 1, nt);
-        real *pt = nt == 1 ? xs : part + (size_t)th * kc;
-        if (i1 > i0)
-            real_gemm_1(1, 0, K, C, i1 - i0, 1, ctx->evecs_mass + (size_t)i0 * K, K, x->data + (size_t)i0 * C, C,
-                        0, pt, C);
-        else
-            memset(pt, 0, sizeof(real) * kc);
-#pragma omp barrier
         size_t o0, o1;
-        slice_of(kc, th, nt, &o0, &o1);
+        project_rows_summed(xs, part, ctx->evecs_mass, x->data, K, C, i0, i1, th, nt, &o0, &o1);
         for (size_t o = o0; o < o1; o++) {
-            if (nt > 1) {
-                real sum = part[o];
-                for (int q = 1; q < nt; q++) sum += part[(size_t)q * kc + o];
-                xs[o] = sum;
-            }
             coef[o] = (real)exp(-(double)lam[o / C] * (double)t[o % C]);
             xsd[o] = coef[o] * xs[o];
         }
@@ -146,21 +156,9 @@ static void diffusion_backward(Graph *g, TapeEntry *e) {
     {
         int th = omp_get_thread_num(), nt = omp_get_num_threads();
         int i0 = gemm_mt_split(V, th, nt), i1 = gemm_mt_split(V, th + 1, nt);
-        real *pt = nt == 1 ? dxsd : part + (size_t)th * kc;
-        if (i1 > i0)
-            real_gemm_1(1, 0, K, C, i1 - i0, 1, ctx->evecs + (size_t)i0 * K, K, y->grad + (size_t)i0 * C, C, 0,
-                        pt, C);
-        else
-            memset(pt, 0, sizeof(real) * kc);
-#pragma omp barrier
         size_t o0, o1;
-        slice_of(kc, th, nt, &o0, &o1);
+        project_rows_summed(dxsd, part, ctx->evecs, y->grad, K, C, i0, i1, th, nt, &o0, &o1);
         for (size_t o = o0; o < o1; o++) {
-            if (nt > 1) {
-                real sum = part[o];
-                for (int q = 1; q < nt; q++) sum += part[(size_t)q * kc + o];
-                dxsd[o] = sum;
-            }
             dxc[o] = dxsd[o] * a->coef[o];
         }
 #pragma omp barrier
