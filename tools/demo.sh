@@ -8,6 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/install-deps.sh
 BUILD=build/release
+mkdir -p build  # a fresh clone has no build/ yet: the logs below go beside the build tree
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release > "$BUILD.configure.log" 2>&1 || { cat "$BUILD.configure.log"; exit 1; }
 cmake --build "$BUILD" -j"$(nproc)" --target dfm > "$BUILD.build.log" 2>&1 || { tail -40 "$BUILD.build.log"; exit 1; }
 DFM="$BUILD/dfm"
