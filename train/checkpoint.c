@@ -3,6 +3,7 @@
 
 #include <errno.h>
 #include <inttypes.h>
+#include <limits.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -26,7 +27,7 @@ static char *prefixed(const char *prefix, const char *name) {
 }
 
 int checkpoint_save(const char *path, const ParamSet *ps, const Adam *opt, long step, const uint64_t *rng_words,
-                    int n_rng, const char *config_yaml, DfmError *err) {
+                    int n_rng, const char *config_yaml, int threads, DfmError *err) {
     DFM_ASSERT(n_rng >= 0 && n_rng <= CKPT_MAX_RNG_WORDS, "n_rng = %d", n_rng);
     StWriter w;
     st_writer_init(&w);
@@ -65,6 +66,9 @@ int checkpoint_save(const char *path, const ParamSet *ps, const Adam *opt, long 
         st_writer_meta(&w, "optim.step", num);
     }
     if (config_yaml) st_writer_meta(&w, "config", config_yaml);
+    char tnum[32];
+    snprintf(tnum, sizeof tnum, "%d", threads);
+    if (threads > 0) st_writer_meta(&w, "threads", tnum);
     int rc = st_writer_write(&w, path, err);
     st_writer_free(&w);
     for (int i = 0; i < 2 * ps->n; i++) free(names[i]);
@@ -175,8 +179,9 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *opt, CheckpointInfo *i
             rc = dfm_error_set(err, "checkpoint %s: tensor '%s' does not belong to the model (saved from a different "
                                     "model configuration?)", path, n);
     }
-    long step = 0, ostep = 0;
+    long step = 0, ostep = 0, threads = 0;
     if (!rc) rc = parse_long_meta(&f, path, "step", &step, err);
+    if (!rc && st_meta_get(&f, "threads")) rc = parse_long_meta(&f, path, "threads", &threads, err);
     if (!rc && opt) rc = parse_long_meta(&f, path, "optim.step", &ostep, err);
     const StTensor *rng = st_find(&f, "rng.state");
     if (!rc && rng && (rng->dtype != ST_U64 || rng->ndim != 1 || rng->shape[0] > CKPT_MAX_RNG_WORDS))
@@ -202,6 +207,7 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *opt, CheckpointInfo *i
         info->n_rng = rng ? (int)rng->shape[0] : 0;
         if (rng) memcpy(info->rng, st_tensor_data(&f, rng), (size_t)info->n_rng * sizeof(uint64_t));
         info->config_yaml = cfg_copy;
+        info->threads = threads > INT_MAX ? INT_MAX : (int)threads;
     }
 done:
     free(name);

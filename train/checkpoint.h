@@ -23,12 +23,15 @@ typedef struct CheckpointInfo {
     uint64_t rng[CKPT_MAX_RNG_WORDS];   // (n_rng)
     int n_rng;
     char *config_yaml;                  // malloc'd (caller frees), or NULL if absent
+    int threads;                        // OpenMP threads of the run that wrote it; 0 if not recorded
 } CheckpointInfo;
 
 // Inputs: ps the model; opt its optimiser or NULL (weights only); step; rng_words
-// (n_rng <= CKPT_MAX_RNG_WORDS); config_yaml or NULL. Written atomically.
+// (n_rng <= CKPT_MAX_RNG_WORDS); config_yaml or NULL; threads the run's OpenMP thread count
+// (metadata 'threads', 0 = not recorded: results are bit-exact per thread count only, so a
+// resume compares it). Written atomically.
 int checkpoint_save(const char *path, const ParamSet *ps, const Adam *opt, long step, const uint64_t *rng_words,
-                    int n_rng, const char *config_yaml, DfmError *err);
+                    int n_rng, const char *config_yaml, int threads, DfmError *err);
 
 // Reads path into ps (every parameter must be present with the same shape, and no other
 // tensor may be there) and, when opt is not NULL, into opt (moments and step). info may

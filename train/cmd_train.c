@@ -182,7 +182,7 @@ static int save_checkpoint(const char *path, DiffusionNet *net, const Adam *opt,
     uint64_t words[8];
     memcpy(words, data_rng->s, 4 * sizeof(uint64_t));
     memcpy(words + 4, g->rng.s, 4 * sizeof(uint64_t));
-    return checkpoint_save(path, &net->params, opt, step, words, 8, yaml, err);
+    return checkpoint_save(path, &net->params, opt, step, words, 8, yaml, omp_get_max_threads(), err);
 }
 
 // ---------------------------------------------------------------- the command
@@ -380,6 +380,12 @@ int cmd_train(int argc, char **argv) {
             fprintf(stderr, "dfm train: warning: the config differs from the one stored in %s; using %s\n", resume,
                     config_path);
         free(info.config_yaml);
+        if (info.threads > 0 && info.threads != omp_get_max_threads())
+            fprintf(stderr,
+                    "dfm train: warning: %s was written by a run with %d threads, this one has %d: results are exact "
+                    "per thread count only (partial sums are added in thread order), so the resumed run will differ "
+                    "from an uninterrupted one at rounding level; set train.threads: %d to continue it exactly\n",
+                    resume, info.threads, omp_get_max_threads(), info.threads);
         loss_read_csv(&log, loss_path, step);
         printf("resumed from %s at step %ld\n", resume, step);
     } else {

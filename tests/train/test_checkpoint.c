@@ -111,7 +111,7 @@ static void write_all(const char *path, const uint8_t *b, size_t n) {
 static void save_fake(const Fake *f) {
     uint64_t rng[4] = {1, 2, 0xffffffffffffffffULL, 42};
     DfmError err = {0};
-    int rc = checkpoint_save(g_path, &f->ps, &f->opt, 77, rng, 4, "model:\n  width: 7\n", &err);
+    int rc = checkpoint_save(g_path, &f->ps, &f->opt, 77, rng, 4, "model:\n  width: 7\n", 3, &err);
     if (rc) fail_msg("%s", err.msg);
 }
 
@@ -144,6 +144,7 @@ static void test_round_trip(void **state) {
     assert_true(fake_equal(&a, &b));
     assert_int_equal(info.step, 77);
     assert_int_equal(info.n_rng, 4);
+    assert_int_equal(info.threads, 3);
     assert_true(info.rng[2] == 0xffffffffffffffffULL);
     assert_string_equal(info.config_yaml, "model:\n  width: 7\n");
     free(info.config_yaml);

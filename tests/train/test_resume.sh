@@ -60,6 +60,12 @@ echo "killed and resumed at step $resumed_at of $STEPS"
 "$PY" "$SRC/tests/train/st_compare.py" "$T/a/final.safetensors" "$T/b/final.safetensors"
 # The loss log of the resumed run is the uninterrupted one.
 cmp <(cut -d, -f1-9 "$T/a/loss.csv") <(cut -d, -f1-9 "$T/b/loss.csv") || { echo "loss logs differ"; exit 1; }
+# A resume with the same thread count is silent; with another it warns (bits differ).
+! grep -q "warning: .* threads" "$T/b2.log" || { echo "unexpected thread warning"; cat "$T/b2.log"; exit 1; }
+other=$(( ${OMP_NUM_THREADS%%,*} == 1 ? 2 : 1 ))
+"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/d" --set train.steps=$((STEPS + 2)) --set train.threads=$other \
+  --resume "$T/b/final.safetensors" > "$T/d.log" 2>&1 || { cat "$T/d.log"; exit 1; }
+grep -q "warning: .* threads, this one has $other" "$T/d.log" || { echo "no thread-count warning"; cat "$T/d.log"; exit 1; }
 # A corrupt checkpoint is refused with a clear message and a non-zero exit.
 cp "$T/b/final.safetensors" "$T/bad.safetensors"
 printf '\x01' | dd of="$T/bad.safetensors" bs=1 seek=200 conv=notrunc 2>/dev/null
