@@ -34,13 +34,11 @@ void openblas_set_num_threads(int);
 
 static void usage(FILE *f) {
     fprintf(f,
-            "usage: dfm eval CHECKPOINT [--data DIR] [--pairs FILE | --test] [--zoomout K0:K1] [--orient W] [--out DIR]\n\n"
+            "usage: dfm eval CHECKPOINT [--data DIR] [--pairs FILE | --test] [--zoomout K0:K1] [--out DIR]\n\n"
             "Evaluates a checkpoint on pairs of shapes: --pairs FILE lists 'src tgt' names one pair a line;\n"
             "--test (the default) takes all pairs i < j of the split's test list. --data defaults to the\n"
             "dataset the checkpoint was trained on. --zoomout K0:K1 refines each map with ZoomOut from K0\n"
-            "to K1 eigenfunctions (default: the checkpoint's eval.zoomout). --orient W adds the orientation-\n"
-            "preserving term (Ren et al. 2018, fixed WKS operators, weight W relative to the other terms) to\n"
-            "the functional-map solve, against left-right flips. --out DIR writes the point maps\n"
+            "to K1 eigenfunctions (default: the checkpoint's eval.zoomout). --out DIR writes the point maps\n"
             "(DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv and the PCK curve (pck.csv, pck.png);\n"
             "without --out only errors.csv and the PCK curve are written, into runs/eval/<checkpoint name>.\n");
 }
@@ -165,7 +163,6 @@ static int cmp_by_tgt(const void *a, const void *b) {
 
 int cmd_eval(int argc, char **argv) {
     const char *ckpt = NULL, *data = NULL, *pairs_file = NULL, *out_dir_arg = NULL, *zoom = NULL;
-    double orient_w = 0;
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
             usage(stdout);
@@ -178,13 +175,6 @@ int cmd_eval(int argc, char **argv) {
             pairs_file = NULL;
         } else if (!strcmp(argv[i], "--zoomout") && i + 1 < argc) {
             zoom = argv[++i];
-        } else if (!strcmp(argv[i], "--orient") && i + 1 < argc) {
-            char *end = NULL;
-            orient_w = strtod(argv[++i], &end);
-            if (!end || *end || !(orient_w >= 0) || !isfinite(orient_w)) {
-                fprintf(stderr, "dfm eval: --orient %s: expected a weight >= 0 (e.g. 1)\n", argv[i]);
-                return 2;
-            }
         } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
             out_dir_arg = argv[++i];
         } else if (argv[i][0] == '-' || ckpt) {
@@ -331,15 +321,6 @@ int cmd_eval(int argc, char **argv) {
             goto done;
         }
         memcpy(feat_data[i], a->data, sizeof(real) * (size_t)k * (size_t)P);
-        if (orient_w > 0) {
-            double *o = NULL;
-            if (pipeline_orientation_operators(&o, &sd[i], &err)) {
-                free(used);
-                goto done;
-            }
-            sd[i].orient = o;
-            sd[i].n_orient = PIPELINE_N_ORIENT;
-        }
     }
     free(used);
 
@@ -373,8 +354,7 @@ int cmd_eval(int argc, char **argv) {
             dfm_error_set(&err, "out of memory");
             goto done;
         }
-        if (pipeline_pair_pointmap(&g, x, y, feat_data[po[q].src], feat_data[po[q].tgt], P, &cfg, k0, k1, orient_w, p2p,
-                                   &err)) {
+        if (pipeline_pair_pointmap(&g, x, y, feat_data[po[q].src], feat_data[po[q].tgt], P, &cfg, k0, k1, p2p, &err)) {
             free(p2p);
             goto done;
         }
@@ -496,10 +476,7 @@ done:
     free(res);
     if (sd && ds_open)
         for (int i = 0; i < ds.n; i++)
-            if (sd[i].shape) {
-                free((double *)sd[i].orient);  // eval owns them (--orient)
-                pipeline_shape_release(&sd[i], &prov);
-            }
+            if (sd[i].shape) pipeline_shape_release(&sd[i], &prov);
     if (feat_data && ds_open)
         for (int i = 0; i < ds.n; i++) free(feat_data[i]);
     free(feat_data);

@@ -308,59 +308,20 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
 }
 
 
-// C_tgt→src with the orientation term: the layer's energy (descriptors, μ·Laplacian mask) plus
-// w Σ_f ‖C O^y_f − O^x_f C‖², in double through the axiomatic fit (x = tgt, y = src there).
-static int pair_fit_oriented(double *c_yx, const ShapeData *x, const ShapeData *y, const real *A_data,
-                             const real *B_data, int P, const DfmConfig *cfg, double w, DfmError *err) {
-    int k = cfg->fmap.k;
-    if (cfg->fmap.mask != CFG_MASK_LAPLACIAN)
-        return dfm_error_set(err, "--orient needs fmap.mask: laplacian (this checkpoint uses resolvent)");
-    if (!x->orient || !y->orient || x->n_orient != y->n_orient)
-        return dfm_error_set(err, "pair %s -> %s: --orient: orientation operators not prepared", x->shape->name,
-                             y->shape->name);
-    double *a = malloc(sizeof(double) * (size_t)k * P * 2);
-    if (!a) return dfm_error_set(err, "out of memory");
-    for (size_t e = 0; e < (size_t)k * P; e++) a[e] = B_data[e], a[(size_t)k * P + e] = A_data[e];
-    // The layer's μ Σ D_ij C_ij² with the raw eigenvalues; the fit scales D to sum 1.
-    double dsum = 0;
-    for (int i = 0; i < k; i++)
-        for (int j = 0; j < k; j++) {
-            double d = x->ops.evals[i] - y->ops.evals[j];
-            dsum += d * d;
-        }
-    AxiomaticParams prm = {.k = k, .w_descr = 1, .w_lap = cfg->fmap.mu * dsum, .w_dcomm = 0, .w_orient = w};
-    AxiomaticOps ot = {.k = k, .p = P, .a = a, .orient = (double *)y->orient, .p_orient = y->n_orient};
-    AxiomaticOps os = {.k = k, .p = P, .a = a + (size_t)k * P, .orient = (double *)x->orient, .p_orient = x->n_orient};
-    FmapBasis by = pipeline_basis(y), bx = pipeline_basis(x);
-    int rc = fmap_axiomatic_fit_ops(c_yx, &by, &bx, &ot, &os, &prm, err);
-    free(a);
-    return rc;
-}
-
 int pipeline_pair_pointmap(Graph *g, const ShapeData *x, const ShapeData *y, const real *A_data, const real *B_data,
-                           int P, const DfmConfig *cfg, int k0, int k1, double orient_w, int *p2p, DfmError *err) {
+                           int P, const DfmConfig *cfg, int k0, int k1, int *p2p, DfmError *err) {
     int k = cfg->fmap.k;
+    graph_reset(g);
+    bool rec = g->record;
+    g->record = false;
+    Tensor *A = graph_const(g, k, P, (real *)A_data);
+    Tensor *B = graph_const(g, k, P, (real *)B_data);
+    Tensor *cyx = fmap_layer(g, B, A, y->ops.evals, x->ops.evals, pipeline_fmap_options(cfg));  // (k, k): tgt → src
+    g->record = rec;
+    if (!cyx) return dfm_error_set(err, "pair %s -> %s: %s", x->shape->name, y->shape->name, g->err.msg);
     double *c = malloc(sizeof(double) * (size_t)k * (size_t)k);
     if (!c) return dfm_error_set(err, "out of memory");
-    if (orient_w > 0) {
-        if (pair_fit_oriented(c, x, y, A_data, B_data, P, cfg, orient_w, err)) {
-            free(c);
-            return -1;
-        }
-    } else {
-        graph_reset(g);
-        bool rec = g->record;
-        g->record = false;
-        Tensor *A = graph_const(g, k, P, (real *)A_data);
-        Tensor *B = graph_const(g, k, P, (real *)B_data);
-        Tensor *cyx = fmap_layer(g, B, A, y->ops.evals, x->ops.evals, pipeline_fmap_options(cfg));  // (k, k): tgt → src
-        g->record = rec;
-        if (!cyx) {
-            free(c);
-            return dfm_error_set(err, "pair %s -> %s: %s", x->shape->name, y->shape->name, g->err.msg);
-        }
-        for (int e = 0; e < k * k; e++) c[e] = cyx->data[e];
-    }
+    for (int e = 0; e < k * k; e++) c[e] = cyx->data[e];
     FmapBasis bx = pipeline_basis(x), by = pipeline_basis(y);
     int rc;
     if (k1 > 0) {

@@ -77,14 +77,9 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
 // tgt), both (k, P) row-major: the FM layer gives C_tgt→src (k, k), the point map sends
 // each src vertex to the tgt vertex whose row of Φ_tgt C_tgt→srcᵀ is nearest to its row
 // of Φ_src (pointmap.h); with k1 > 0, ZoomOut from the top-left k0 block up to k1.
-// orient_w > 0 (dfm eval --orient W) adds the orientation-preserving term of Ren et al. 2018
-// to the solve: Σ_f ‖C O^tgt_f − O^src_f C‖² over both shapes' fixed WKS orientation
-// operators (src->orient, tgt->orient, from pipeline_orientation_operators), weighted
-// relative to the other terms as in pyFM (axiomatic.h). It couples the rows, so C comes from
-// one k²×k² Cholesky solve (fmap_axiomatic_fit_ops) instead of the layer; laplacian mask only.
 // Outputs: p2p_xy (V_src) vertex ids of tgt. Returns 0 or -1 with err (naming the pair).
 int pipeline_pair_pointmap(Graph *g, const ShapeData *src, const ShapeData *tgt, const real *A, const real *B, int P,
-                           const DfmConfig *cfg, int k0, int k1, double orient_w, int *p2p_xy, DfmError *err);
+                           const DfmConfig *cfg, int k0, int k1, int *p2p_xy, DfmError *err);
 
 
 #endif

@@ -294,10 +294,6 @@ int fmap_axiomatic_fit_ops(double *c_xy, const FmapBasis *x, const FmapBasis *y,
     if (prm->w_orient > 0 && (!ox->orient || !oy->orient))
         return dfm_error_set(err, "fmap_axiomatic_fit: w_orient > 0 needs both meshes (orientation operators)");
     const int p = ox->p;
-    const int po = ox->p_orient > 0 ? ox->p_orient : p;  // orientation operators
-    if (prm->w_orient > 0 && (oy->p_orient > 0 ? oy->p_orient : oy->p) != po)
-        return dfm_error_set(err, "fmap_axiomatic_fit: %d orientation operators on x but %d on y", po,
-                             oy->p_orient > 0 ? oy->p_orient : oy->p);
     const size_t kk = (size_t)k * k;
     const double *a = ox->a, *bm = oy->a;  // (k, p) each
     int rc = -1;
@@ -348,7 +344,7 @@ int fmap_axiomatic_fit_ops(double *c_xy, const FmapBasis *x, const FmapBasis *y,
         goto done;
     }
     // Coupled: one k²×k² SPD system.
-    const int nops = (prm->w_dcomm > 0 ? p : 0) + (prm->w_orient > 0 ? po : 0);
+    const int nops = (prm->w_dcomm > 0 ? p : 0) + (prm->w_orient > 0 ? p : 0);
     h = malloc(sizeof(double) * kk * kk);  // only its upper triangle is written and read
     xops = malloc(sizeof(double) * kk * nops);
     yops = malloc(sizeof(double) * kk * nops);
@@ -365,8 +361,8 @@ int fmap_axiomatic_fit_ops(double *c_xy, const FmapBasis *x, const FmapBasis *y,
         off = p;
     }
     if (prm->w_orient > 0) {
-        memcpy(xops + (size_t)off * kk, ox->orient, sizeof(double) * kk * po);
-        memcpy(yops + (size_t)off * kk, oy->orient, sizeof(double) * kk * po);
+        memcpy(xops + (size_t)off * kk, ox->orient, sizeof(double) * kk * p);
+        memcpy(yops + (size_t)off * kk, oy->orient, sizeof(double) * kk * p);
         // Scale-free weight (as pyFM): w_orient times the ratio, at C = I, of the other
         // terms' energy to the orientation term's energy.
         double e_native = 0, e_orient = 0;
@@ -377,13 +373,13 @@ int fmap_axiomatic_fit_ops(double *c_xy, const FmapBasis *x, const FmapBasis *y,
                 double d = xops[(size_t)f * kk + e] - yops[(size_t)f * kk + e];
                 e_native += prm->w_dcomm * d * d;
             }
-        for (int f = off; f < off + po; f++)
+        for (int f = off; f < off + p; f++)
             for (size_t e = 0; e < kk; e++) {
                 double d = xops[(size_t)f * kk + e] - yops[(size_t)f * kk + e];
                 e_orient += d * d;
             }
         double scale = e_orient > 0 ? e_native / e_orient : 1.0;
-        for (int f = 0; f < po; f++) wts[off + f] = prm->w_orient * scale;
+        for (int f = 0; f < p; f++) wts[off + f] = prm->w_orient * scale;
     }
     if (build_hessian(h, xops, yops, wts, nops, k, aat, mask, ridge, err)) goto done;
     memcpy(c_xy, bat, sizeof(double) * kk);

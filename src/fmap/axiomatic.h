@@ -60,10 +60,7 @@ typedef struct AxiomaticOps {
     int k, p;        // size of the map, descriptors
     double *a;       // (k, p) Φᵀ M F of the normalised descriptors
     double *mult;    // (p, k, k) multiplication operators, made exactly symmetric
-    double *orient;  // (p_orient, k, k) orientation operators, exactly antisymmetric; NULL without a mesh
-    int p_orient;    // orientation operators in orient; 0 means p (built from the same descriptors).
-                     // Set it to use other descriptors for orientation than for preservation (dfm
-                     // eval --orient: learned features preserved, fixed WKS for the orientation).
+    double *orient;  // (p, k, k) orientation operators, exactly antisymmetric; NULL without a mesh
 } AxiomaticOps;
 
 // Inputs: basis b (mass required, ld ≥ k); descr (V, p); m the mesh for the orientation

@@ -95,49 +95,20 @@ static void test_directions(void **state) {
     int *p2p = malloc(sizeof(int) * (size_t)x.ops.nv);
     double e_net, e_zoom, e_swapped;
     int n = x.shape->n_gt;
-    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, 0, p2p, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, p2p, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_net, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 20, 40, 0, p2p, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 20, 40, p2p, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_zoom, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    // The orientation term in the solve (dfm eval --orient): needs the operators first.
-    assert_int_equal(pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, 1.0, p2p, &err), -1);
-    assert_non_null(strstr(err.msg, "orientation operators"));
-    err = (DfmError){0};
-    double *ox = NULL, *oy = NULL, e_tiny, e_orient, e_swapped_orient;
-    if (pipeline_orientation_operators(&ox, &x, &err) || pipeline_orientation_operators(&oy, &y, &err))
-        fail_msg("%s", err.msg);
-    x.orient = ox, y.orient = oy, x.n_orient = y.n_orient = PIPELINE_N_ORIENT;
-    // A vanishing weight is the layer's own solve (same energy, other solver).
-    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, 1e-9, p2p, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_tiny, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    assert_true(fabs(e_tiny - e_net) < 0.02 * e_net);
-    if (pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, 1.0, p2p, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_orient, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
     // Descriptors that do not agree: tgt's descriptors replaced by a mirrored template.
     for (int v = 0; v < my.nv; v++) uy[3 * v] = -uy[3 * v];
     real *Bm = spectral_descr(&y, uy);
-    if (pipeline_pair_pointmap(&g, &x, &y, A, Bm, P, &cfg, 0, 0, 0, p2p, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(&g, &x, &y, A, Bm, P, &cfg, 0, 0, p2p, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_swapped, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    if (pipeline_pair_pointmap(&g, &x, &y, A, Bm, P, &cfg, 0, 0, 1.0, p2p, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_swapped_orient, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err),
-                     0);
-    print_message("error x100: consistent descriptors %.2f (orientation term 1e-9: %.2f, 1: %.2f), + ZoomOut %.2f, "
-                  "mirrored descriptors %.2f (orientation term 1: %.2f)\n",
-                  e_net, e_tiny, e_orient, e_zoom, e_swapped, e_swapped_orient);
+    print_message("error x100: consistent descriptors %.2f, + ZoomOut %.2f, mirrored descriptors %.2f\n", e_net, e_zoom,
+                  e_swapped);
     assert_true(e_net < 6);
     assert_true(e_zoom < 6);
-    assert_true(e_orient < 6);
     assert_true(e_swapped > 2 * e_net);
-    // The resolvent mask has no counterpart in the coupled solve.
-    cfg.fmap.mask = CFG_MASK_RESOLVENT;
-    err = (DfmError){0};
-    assert_int_equal(pipeline_pair_pointmap(&g, &x, &y, A, B, P, &cfg, 0, 0, 1.0, p2p, &err), -1);
-    assert_non_null(strstr(err.msg, "laplacian"));
-    cfg.fmap.mask = CFG_MASK_LAPLACIAN;
-    err = (DfmError){0};
-    free(ox);
-    free(oy);
-    x.orient = y.orient = NULL;
     free(p2p);
     free(A);
     free(B);
@@ -215,7 +186,6 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
     PipelineStep r;
     assert_int_equal(pipeline_train_step(&g, &net, &opt, &cfg, &x, &y, &rng, &r, &err), -1);
     assert_non_null(strstr(err.msg, "orientation operators"));
-    err = (DfmError){0};
     free(ox);
     free(oy);
     graph_free(&g);
