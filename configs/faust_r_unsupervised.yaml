@@ -1,12 +1,13 @@
 # FAUST_r, unsupervised: no ground truth is used in training. SURFMNet's bijectivity and
-# orthogonality penalties on both maps, a light Laplacian commutativity, and the coupling of
-# each functional map with the soft point map of the same features (src/fmap/coupling.h; the
-# idea of ULRSSM, Cao et al. 2023). Train tr_reg_000–079, test the 190 pairs of tr_reg_080–099.
+# orthogonality penalties on both maps, a light Laplacian commutativity, the coupling of each
+# functional map with the soft point map of the same features (src/fmap/coupling.h; the idea
+# of ULRSSM, Cao et al. 2023), and the orientation-preserving term of Ren et al. 2018 with
+# fixed WKS operators. Input WKS (intrinsic): left and right are told apart only by the surface
+# orientation, which DiffusionNet's gradient features see and the orientation term fixes.
+# Train tr_reg_000–079, test the 190 pairs of tr_reg_080–099.
 # Paths are relative to the directory dfm runs in (the repository root).
 #
-# Measured here (README "Results on FAUST_r"): mean 5.77, median pair 3.92 after 2,500 steps
-# (42 min on one core of the shared machine). Does NOT meet the 4.0 target: one test shape
-# (tr_reg_087) comes out left-right flipped against the 19 others; the other 171 pairs average 3.94.
+# Measured here: README "Results on FAUST_r".
 data:
   dir: ../shared/data/FAUST_r
   train_list: train.txt
@@ -18,7 +19,8 @@ model:                 # DiffusionNet reference defaults
   dropout: 0.5
   out_features: 128
   k_eig: 128
-  input: xyz
+  input: wks           # 128 energies; xyz input flipped one or two test shapes in every run
+  n_descr: 128
 fmap:
   k: 30
   mu: 1.0e-3
@@ -33,21 +35,19 @@ loss:
   w_couple: 1.0        # FM vs the features' soft point map, 1000 vertices sampled per shape per step
   tau: 0.07
   couple_samples: 1000
-  w_orient: 0          # orientation operators of fixed WKS: 0.1 / 0.3 / 1 all flipped tr_reg_088 and
-                       # tr_reg_098 instead (means 8.7 / 16.7 / 10.5; medians 3.29 / 5.31 / 3.86)
+  w_orient: 0.1        # Σ_f ‖C O^x_f − O^y_f C‖² over 20 fixed WKS orientation operators (unit norm):
+                       # the unsupervised terms cannot tell a map from its mirror image; this can
 optim:
   type: adam
   lr: 1.0e-3
   schedule: cosine
   min_lr: 1.0e-5
 train:
-  steps: 2500
+  steps: 3000
   checkpoint_every: 500
   seed: 1
   log_every: 50
   out_dir: runs/faust_r_unsupervised
-  augment: true        # FAUST_r is upright: rotations about the up axis only, so xyz carries
-  augment_axis: y      # "up" but not the heading (without augmentation two test shapes turned
-                       # out flipped: mean 11.3 after 1,000 steps)
+  augment: false       # WKS is rotation invariant
 eval:
   zoomout: ""          # ZoomOut is opt-in: dfm eval ... --zoomout 30:100
