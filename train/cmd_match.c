@@ -4,13 +4,14 @@
 // The classic axiomatic pipeline (src/fmap/axiomatic.h): WKS descriptors → functional map
 // with descriptor preservation, Laplacian and descriptor commutativity (and, with --orient,
 // orientation preservation) → point map → optional ZoomOut. MAP gets one line per SRC vertex:
-// the matched TGT vertex, 0-based; it is written to MAP.tmp and renamed.
+// the matched TGT vertex, 0-based; it is written to a unique MAP.tmp.XXXXXX and renamed.
 #include <errno.h>
 #include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "core/atomic_file.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "fmap/axiomatic.h"
@@ -49,23 +50,10 @@ static int parse_int(const char *s, int lo, int hi, int *out) {
 }
 
 static int write_map(const char *path, const int *map, int n, DfmError *err) {
-    char tmp[4096];
-    if (snprintf(tmp, sizeof tmp, "%s.tmp", path) >= (int)sizeof tmp)
-        return dfm_error_set(err, "%s: path too long", path);
-    FILE *f = fopen(tmp, "w");
-    if (!f) return dfm_error_set(err, "%s: cannot create (%s)", tmp, strerror(errno));
-    for (int i = 0; i < n; i++) fprintf(f, "%d\n", map[i]);
-    int bad = ferror(f);
-    if (fclose(f) != 0 || bad) {
-        remove(tmp);
-        return dfm_error_set(err, "%s: write failed (%s)", tmp, strerror(errno));
-    }
-    if (rename(tmp, path) != 0) {
-        int e = errno;
-        remove(tmp);
-        return dfm_error_set(err, "%s: cannot rename into place (%s)", path, strerror(e));
-    }
-    return 0;
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "w", err)) return -1;
+    for (int i = 0; i < n; i++) fprintf(af.f, "%d\n", map[i]);
+    return atomic_file_commit(&af, err);  // reports any failed fprintf (the stream's error flag)
 }
 
 int cmd_match(int argc, char **argv) {
@@ -155,16 +143,14 @@ int cmd_match(int argc, char **argv) {
                 k, k0, k1);
         return 2;
     }
-    {  // Fail before the work if MAP cannot be written.
-        char tmp[4096];
-        snprintf(tmp, sizeof tmp, "%s.tmp", out);
-        FILE *probe = fopen(tmp, "w");
-        if (!probe) {
-            fprintf(stderr, "dfm match: cannot write the output %s (%s): check the directory\n", out, strerror(errno));
+    {  // Fail before the work if MAP cannot be written (the probe is a unique temporary file).
+        AtomicFile probe;
+        DfmError perr = {0};
+        if (atomic_file_open(&probe, out, "w", &perr)) {
+            fprintf(stderr, "dfm match: cannot write the output: %s\n", perr.msg);
             return 1;
         }
-        fclose(probe);
-        remove(tmp);
+        atomic_file_abort(&probe);
     }
     AxiomaticParams fp = fmap_axiomatic_defaults();
     if (k0 > 0) fp.k = k0;

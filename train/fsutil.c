@@ -1,11 +1,12 @@
 #include "train/fsutil.h"
 
+#include "core/atomic_file.h"
+
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 int fs_mkdir_p(const char *dir, DfmError *err) {
     char buf[4096];
@@ -25,34 +26,13 @@ int fs_mkdir_p(const char *dir, DfmError *err) {
 }
 
 int fs_write_atomic(const char *path, const char *text, size_t len, DfmError *err) {
-    size_t pl = strlen(path);
-    char *tmp = malloc(pl + 16);
-    if (!tmp) return dfm_error_set(err, "%s: out of memory", path);
-    snprintf(tmp, pl + 16, "%s.tmp.XXXXXX", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        int rc = dfm_error_set(err, "cannot create a temporary file beside '%s' (%s)", path, strerror(errno));
-        free(tmp);
-        return rc;
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    if (len && fwrite(text, 1, len, af.f) != len) {
+        atomic_file_abort(&af);  // keeps errno from the failed fwrite
+        return dfm_error_set(err, "%s: write failed (%s)", path, strerror(errno));
     }
-    (void)fchmod(fd, 0644);  // mkstemp creates 0600; outputs are ordinary files
-    int rc = 0;
-    size_t done = 0;
-    while (done < len) {
-        ssize_t w = write(fd, text + done, len - done);
-        if (w < 0 && errno == EINTR) continue;
-        if (w <= 0) {
-            rc = dfm_error_set(err, "write to '%s' failed (%s)", tmp, strerror(errno));
-            break;
-        }
-        done += (size_t)w;
-    }
-    if (!rc && fsync(fd)) rc = dfm_error_set(err, "fsync of '%s' failed (%s)", tmp, strerror(errno));
-    if (close(fd) && !rc) rc = dfm_error_set(err, "close of '%s' failed (%s)", tmp, strerror(errno));
-    if (!rc && rename(tmp, path)) rc = dfm_error_set(err, "rename to '%s' failed (%s)", path, strerror(errno));
-    if (rc) unlink(tmp);
-    free(tmp);
-    return rc;
+    return atomic_file_commit(&af, err);
 }
 
 char *fs_read_all(const char *path, size_t *len, DfmError *err) {

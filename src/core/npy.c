@@ -1,10 +1,11 @@
 #include "core/npy.h"
 
+#include "core/atomic_file.h"
+
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
 #if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
 #define HOST_LE 0
@@ -44,17 +45,9 @@ static int npy_write(const char *path, const void *data, int64_t rows, int64_t c
     memset(head + 10 + dl, ' ', (size_t)pad);
     head[10 + dl + pad] = '\n';
 
-    size_t plen = strlen(path);
-    char *tmp = malloc(plen + 32);
-    if (!tmp) return dfm_error_set(err, "%s: out of memory", path);
-    snprintf(tmp, plen + 32, "%s.tmp.%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "wb");
-    if (!f) {
-        dfm_error_set(err, "%s: cannot create '%s': %s (does the directory exist and is it writable?)", path, tmp,
-                      strerror(errno));
-        free(tmp);
-        return -1;
-    }
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    FILE *f = af.f;
     int ok = fwrite(head, 1, (size_t)(10 + hlen), f) == (size_t)(10 + hlen);
     size_t n = (size_t)rows * (size_t)cols;
     if (HOST_LE) {
@@ -70,16 +63,11 @@ static int npy_write(const char *path, const void *data, int64_t rows, int64_t c
             ok = fwrite(buf, (size_t)item, c, f) == c;
         }
     }
-    if (fflush(f) != 0) ok = 0;
-    if (fclose(f) != 0) ok = 0;
-    if (!ok || rename(tmp, path) != 0) {
-        dfm_error_set(err, "%s: write failed: %s (disk full?)", path, strerror(errno));
-        remove(tmp);
-        free(tmp);
-        return -1;
+    if (!ok) {
+        atomic_file_abort(&af);  // keeps errno from the failed fwrite
+        return dfm_error_set(err, "%s: write failed: %s (disk full?)", path, strerror(errno));
     }
-    free(tmp);
-    return 0;
+    return atomic_file_commit(&af, err);
 }
 
 int npy_write_f64(const char *path, const double *data, int64_t rows, int64_t cols, DfmError *err) {

@@ -18,8 +18,9 @@
 
 #include "core/error.h"
 
-// Writes data (rows, cols) row-major as '<f8'. Atomic: written to "<path>.tmp.<pid>" in the
-// same directory and renamed over path. rows, cols ≥ 0. Returns 0 or -1 with err set.
+// Writes data (rows, cols) row-major as '<f8'. Atomic (core/atomic_file.h): written to a
+// unique "<path>.tmp.XXXXXX" in the same directory and renamed over path. rows, cols ≥ 0.
+// Returns 0 or -1 with err set.
 int npy_write_f64(const char *path, const double *data, int64_t rows, int64_t cols, DfmError *err);
 // Same with float32 values ('<f4').
 int npy_write_f32(const char *path, const float *data, int64_t rows, int64_t cols, DfmError *err);

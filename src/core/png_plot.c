@@ -1,14 +1,13 @@
 // PNG line plots: rasteriser, bitmap font, axes with "nice" ticks, legend.
 #include "core/png_plot.h"
 
-#include <errno.h>
+#include "core/atomic_file.h"
+
 #include <math.h>
 #include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 // ---------------------------------------------------------------- image
 
@@ -157,24 +156,9 @@ static void image_text_vertical(Image *im, int x, int y, const char *s, int scal
 // ---------------------------------------------------------------- PNG
 
 int image_write_png(const Image *im, const char *path, DfmError *err) {
-    size_t pl = strlen(path);
-    char *tmp = malloc(pl + 16);
-    if (!tmp) return dfm_error_set(err, "%s: out of memory", path);
-    snprintf(tmp, pl + 16, "%s.tmp.XXXXXX", path);
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        int rc = dfm_error_set(err, "cannot create a temporary file beside '%s' (%s)", path, strerror(errno));
-        free(tmp);
-        return rc;
-    }
-    (void)fchmod(fd, 0644);  // mkstemp creates 0600; outputs are ordinary files
-    FILE *f = fdopen(fd, "wb");
-    if (!f) {
-        close(fd);
-        unlink(tmp);
-        free(tmp);
-        return dfm_error_set(err, "%s: fdopen failed", path);
-    }
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    FILE *f = af.f;
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png ? png_create_info_struct(png) : NULL;
     volatile int ok = png && info;
@@ -191,14 +175,11 @@ int image_write_png(const Image *im, const char *path, DfmError *err) {
         }
     }
     png_destroy_write_struct(png ? &png : NULL, info ? &info : NULL);
-    if (fflush(f) || fsync(fileno(f))) ok = 0;
-    if (fclose(f)) ok = 0;
-    int rc = 0;
-    if (!ok) rc = dfm_error_set(err, "%s: writing the PNG failed", path);
-    else if (rename(tmp, path)) rc = dfm_error_set(err, "rename to '%s' failed (%s)", path, strerror(errno));
-    if (rc) unlink(tmp);
-    free(tmp);
-    return rc;
+    if (!ok) {
+        atomic_file_abort(&af);
+        return dfm_error_set(err, "%s: writing the PNG failed", path);
+    }
+    return atomic_file_commit(&af, err);
 }
 
 // ---------------------------------------------------------------- plots

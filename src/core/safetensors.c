@@ -4,17 +4,15 @@
 // offset of the problem; it never recurses deeper than three levels.
 #include "core/safetensors.h"
 
+#include "core/atomic_file.h"
 #include "core/hash.h"
 
 #include <errno.h>
-#include <fcntl.h>
-#include <libgen.h>
 #include <stdbool.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 static const char *const DTYPE_NAMES[] = {"F32", "F64", "I32", "I64", "U64", "U8"};
 static const size_t DTYPE_SIZES[] = {4, 8, 4, 8, 8, 1};
@@ -639,49 +637,20 @@ int st_writer_write(const StWriter *w, const char *path, DfmError *err) {
     size_t size;
     uint8_t *bytes = st_writer_serialize(w, &size);
     if (!bytes) return dfm_error_set(err, "checkpoint %s: out of memory while serialising", path);
-    size_t plen = strlen(path);
-    char *tmp = malloc(plen + 16);
-    char *dircopy = strdup(path);
-    if (!tmp || !dircopy) {
-        free(bytes);
-        free(tmp);
-        free(dircopy);
-        return dfm_error_set(err, "checkpoint %s: out of memory", path);
-    }
-    snprintf(tmp, plen + 16, "%s.tmp.XXXXXX", path);
-    int rc = 0;
-    int fd = mkstemp(tmp);
-    if (fd < 0) {
-        rc = dfm_error_set(err, "checkpoint %s: cannot create a temporary file beside it (%s)", path, strerror(errno));
-    } else {
-        (void)fchmod(fd, 0644);  // mkstemp creates 0600; outputs are ordinary files
-        size_t done = 0;
-        while (done < size) {
-            ssize_t wr = write(fd, bytes + done, size - done);
-            if (wr < 0 && errno == EINTR) continue;
-            if (wr <= 0) {
-                rc = dfm_error_set(err, "checkpoint %s: write failed (%s)", tmp, strerror(errno));
-                break;
-            }
-            done += (size_t)wr;
-        }
-        if (!rc && fsync(fd)) rc = dfm_error_set(err, "checkpoint %s: fsync failed (%s)", tmp, strerror(errno));
-        if (close(fd) && !rc) rc = dfm_error_set(err, "checkpoint %s: close failed (%s)", tmp, strerror(errno));
-        if (!rc && rename(tmp, path))
-            rc = dfm_error_set(err, "checkpoint %s: rename from %s failed (%s)", path, tmp, strerror(errno));
-        if (rc) {
-            unlink(tmp);
+    // The atomic-file messages start with the path; prefix them with "checkpoint".
+    DfmError e = {0};
+    AtomicFile af;
+    int rc = atomic_file_open(&af, path, "wb", &e);
+    if (!rc) {
+        af.sync_dir = true;  // a checkpoint must survive a power loss once written
+        if (fwrite(bytes, 1, size, af.f) != size) {
+            atomic_file_abort(&af);  // keeps errno from the failed fwrite
+            rc = dfm_error_set(&e, "%s: write failed (%s)", path, strerror(errno));
         } else {
-            // Make the rename itself durable.
-            int dfd = open(dirname(dircopy), O_RDONLY | O_DIRECTORY);
-            if (dfd >= 0) {
-                (void)fsync(dfd);
-                close(dfd);
-            }
+            rc = atomic_file_commit(&af, &e);
         }
     }
     free(bytes);
-    free(tmp);
-    free(dircopy);
-    return rc;
+    if (rc) return dfm_error_set(err, "checkpoint %s", e.msg);
+    return 0;
 }

@@ -1,7 +1,8 @@
 // Geodesic-error evaluation, PCK curves, CSV and table output (see eval.h).
 #include "fmap/eval.h"
 
-#include <errno.h>
+#include "core/atomic_file.h"
+
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -141,50 +142,24 @@ void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_
     free(v);
 }
 
-// Opens path.tmp for writing; fmap_atomic_close renames it into place.
-static FILE *atomic_open(const char *path, char *tmp, size_t ntmp, DfmError *err) {
-    if (snprintf(tmp, ntmp, "%s.tmp", path) >= (int)ntmp) {
-        dfm_error_set(err, "%s: path too long", path);
-        return NULL;
-    }
-    FILE *f = fopen(tmp, "w");
-    if (!f) dfm_error_set(err, "%s: cannot create (%s): check that the directory exists and is writable", tmp,
-                          strerror(errno));
-    return f;
-}
-
-static int atomic_close(FILE *f, const char *tmp, const char *path, DfmError *err) {
-    int bad = ferror(f);
-    if (fclose(f) != 0 || bad) {
-        remove(tmp);
-        return dfm_error_set(err, "%s: write failed (%s)", tmp, strerror(errno));
-    }
-    if (rename(tmp, path) != 0) {
-        int e = errno;
-        remove(tmp);
-        return dfm_error_set(err, "%s: cannot rename %s into place (%s)", path, tmp, strerror(e));
-    }
-    return 0;
-}
-
+// Both CSV writers go through core/atomic_file.h: the commit reports any failed fprintf
+// (the stream's error flag), so the loops need no per-line checks.
 int fmap_eval_write_pairs_csv(const char *path, const FmapPairResult *pairs, int n_pairs, DfmError *err) {
-    char tmp[4096];
-    FILE *f = atomic_open(path, tmp, sizeof tmp, err);
-    if (!f) return -1;
-    fprintf(f, "source,target,error_x100,seconds\n");
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "w", err)) return -1;
+    fprintf(af.f, "source,target,error_x100,seconds\n");
     for (int i = 0; i < n_pairs; i++)
-        fprintf(f, "%s,%s,%.6f,%.6f\n", pairs[i].src, pairs[i].tgt, pairs[i].err_x100, pairs[i].seconds);
-    return atomic_close(f, tmp, path, err);
+        fprintf(af.f, "%s,%s,%.6f,%.6f\n", pairs[i].src, pairs[i].tgt, pairs[i].err_x100, pairs[i].seconds);
+    return atomic_file_commit(&af, err);
 }
 
 int fmap_eval_write_pck_csv(const char *path, const double *thresholds, const double *pck, int nt,
                             DfmError *err) {
-    char tmp[4096];
-    FILE *f = atomic_open(path, tmp, sizeof tmp, err);
-    if (!f) return -1;
-    fprintf(f, "threshold,pck\n");
-    for (int t = 0; t < nt; t++) fprintf(f, "%.6f,%.6f\n", thresholds[t], pck[t]);
-    return atomic_close(f, tmp, path, err);
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "w", err)) return -1;
+    fprintf(af.f, "threshold,pck\n");
+    for (int t = 0; t < nt; t++) fprintf(af.f, "%.6f,%.6f\n", thresholds[t], pck[t]);
+    return atomic_file_commit(&af, err);
 }
 
 void fmap_eval_print_table(FILE *f, const char *title, const FmapEvalSummary *s,

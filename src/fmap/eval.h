@@ -82,7 +82,8 @@ typedef struct FmapEvalSummary {
 void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_pairs);
 
 // CSV "source,target,error_x100,seconds" with one row per pair, then nothing else; written to
-// path.tmp and renamed. Returns 0 or -1 with err naming the path.
+// a unique path.tmp.XXXXXX and renamed (core/atomic_file.h). Returns 0 or -1 with err naming
+// the path.
 int fmap_eval_write_pairs_csv(const char *path, const FmapPairResult *pairs, int n_pairs, DfmError *err);
 // CSV "threshold,pck", one row per threshold; atomic as above.
 int fmap_eval_write_pck_csv(const char *path, const double *thresholds, const double *pck, int nt,

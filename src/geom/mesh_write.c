@@ -5,55 +5,18 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
+#include "core/atomic_file.h"
 #include "geom/mesh_io.h"
 #include "geom/mesh_text.h"
 
-// Opens "<path>.tmp.XXXXXX" for writing; *tmp receives its malloc'd name.
-static FILE *open_temp(const char *path, char **tmp, DfmError *err) {
-    size_t n = strlen(path) + 16;
-    *tmp = malloc(n);
-    if (!*tmp) {
-        dfm_error_set(err, "%s: out of memory", path);
-        return NULL;
-    }
-    snprintf(*tmp, n, "%s.tmp.XXXXXX", path);
-    int fd = mkstemp(*tmp);
-    if (fd < 0) {
-        dfm_error_set(err, "%s: cannot create a temporary file next to it: %s", path, strerror(errno));
-        free(*tmp);
-        *tmp = NULL;
-        return NULL;
-    }
-    FILE *f = fdopen(fd, "wb");
-    if (!f) {
-        dfm_error_set(err, "%s: fdopen failed: %s", path, strerror(errno));
-        close(fd);
-        unlink(*tmp);
-        free(*tmp);
-        *tmp = NULL;
-    }
-    return f;
-}
-
-// Closes the temp file and renames it to path (or removes it when ok is false).
-static int commit_temp(FILE *f, char *tmp, const char *path, int ok, DfmError *err) {
-    if (ferror(f)) ok = 0;
-    if (fclose(f) != 0) ok = 0;
+// Commits the temp file, or removes it when ok is false (a write failed: errno tells why).
+static int finish(AtomicFile *af, const char *path, int ok, DfmError *err) {
     if (!ok) {
-        unlink(tmp);
-        free(tmp);
+        atomic_file_abort(af);  // keeps errno
         return dfm_error_set(err, "%s: write failed (disk full?): %s", path, strerror(errno));
     }
-    if (rename(tmp, path) != 0) {
-        int e = errno;
-        unlink(tmp);
-        free(tmp);
-        return dfm_error_set(err, "%s: cannot rename the temporary file into place: %s", path, strerror(e));
-    }
-    free(tmp);
-    return 0;
+    return atomic_file_commit(af, err);
 }
 
 static int check_mesh(const Mesh *m, const char *path, DfmError *err) {
@@ -68,9 +31,9 @@ static int check_mesh(const Mesh *m, const char *path, DfmError *err) {
 
 int mesh_write_off(const char *path, const Mesh *m, DfmError *err) {
     if (check_mesh(m, path, err)) return -1;
-    char *tmp;
-    FILE *f = open_temp(path, &tmp, err);
-    if (!f) return -1;
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    FILE *f = af.f;
     TextLocale loc = text_c_locale_begin();  // '.' decimal point whatever the host locale
     int ok = fprintf(f, "OFF\n%d %d 0\n", m->nv, m->nf) > 0;
     // %.17g is enough digits for strtod to give back the same double.
@@ -79,7 +42,7 @@ int mesh_write_off(const char *path, const Mesh *m, DfmError *err) {
     for (int t = 0; ok && t < m->nf; t++)
         ok = fprintf(f, "3 %d %d %d\n", m->faces[3 * t], m->faces[3 * t + 1], m->faces[3 * t + 2]) > 0;
     text_c_locale_end(loc);
-    return commit_temp(f, tmp, path, ok, err);
+    return finish(&af, path, ok, err);
 }
 
 // Little-endian byte images, independent of the host byte order.
@@ -95,9 +58,9 @@ static void put_le32(unsigned char *p, int32_t x) {
 
 int mesh_write_ply(const char *path, const Mesh *m, const unsigned char *rgb, DfmError *err) {
     if (check_mesh(m, path, err)) return -1;
-    char *tmp;
-    FILE *f = open_temp(path, &tmp, err);
-    if (!f) return -1;
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    FILE *f = af.f;
     int ok = fprintf(f,
                      "ply\nformat binary_little_endian 1.0\ncomment written by dfm\n"
                      "element vertex %d\nproperty double x\nproperty double y\nproperty double z\n%s"
@@ -119,5 +82,5 @@ int mesh_write_ply(const char *path, const Mesh *m, const unsigned char *rgb, Df
         for (int k = 0; k < 3; k++) put_le32(rec + 1 + 4 * k, m->faces[3 * t + k]);
         ok = fwrite(rec, 1, 13, f) == 13;
     }
-    return commit_temp(f, tmp, path, ok, err);
+    return finish(&af, path, ok, err);
 }

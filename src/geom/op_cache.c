@@ -7,9 +7,9 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
+#include "core/atomic_file.h"
 #include "core/hash.h"
 #include "geom/grad_ops.h"
 
@@ -144,33 +144,18 @@ int op_cache_write_file(const char *path, uint64_t key, int nf, int normalized, 
     put64(h, 88, dfm_hasher_final(&hs));
     put64(h, 120, dfm_hash64(h, 120, 0));
 
-    // Unique temporary name in the same directory: pid, a clock reading and an address.
-    struct timespec ts;
-    clock_gettime(CLOCK_REALTIME, &ts);
-    size_t plen = strlen(path) + 80;
-    char *tmp = malloc(plen);
-    if (!tmp) return dfm_error_set(err, "%s: out of memory", path);
-    snprintf(tmp, plen, "%s.tmp.%ld.%lx.%lx", path, (long)getpid(), (unsigned long)ts.tv_nsec,
-             (unsigned long)(uintptr_t)&ts);
-    FILE *f = fopen(tmp, "wb");
-    if (!f) {
-        dfm_error_set(err, "%s: cannot create: %s", tmp, strerror(errno));
-        free(tmp);
-        return -1;
-    }
-    int ok = fwrite(h, 1, HDR_SIZE, f) == HDR_SIZE;
+    // Concurrent runs may write the same cache file: the atomic file's unique temporary
+    // name keeps their writes apart, and the last rename wins with a complete file.
+    AtomicFile af;
+    if (atomic_file_open(&af, path, "wb", err)) return -1;
+    int ok = fwrite(h, 1, HDR_SIZE, af.f) == HDR_SIZE;
     for (int i = 0; ok && i < nch; i++)
-        if (ch[i].bytes) ok = fwrite(ch[i].p, 1, ch[i].bytes, f) == ch[i].bytes;
-    if (fflush(f) != 0) ok = 0;
-    if (fclose(f) != 0) ok = 0;
-    if (!ok || rename(tmp, path) != 0) {
-        dfm_error_set(err, "%s: write failed: %s", path, strerror(errno));
-        remove(tmp);
-        free(tmp);
-        return -1;
+        if (ch[i].bytes) ok = fwrite(ch[i].p, 1, ch[i].bytes, af.f) == ch[i].bytes;
+    if (!ok) {
+        atomic_file_abort(&af);  // keeps errno from the failed fwrite
+        return dfm_error_set(err, "%s: write failed: %s", path, strerror(errno));
     }
-    free(tmp);
-    return 0;
+    return atomic_file_commit(&af, err);
 }
 
 static int csr_ok(const SparseD *s, int n) {

@@ -7,6 +7,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <dirent.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -136,12 +137,21 @@ static void test_csv_and_summary(void **state) {
 
     char dir[] = "/tmp/dfm_test_eval_XXXXXX";
     assert_non_null(mkdtemp(dir));
-    char path[512], tmp[600], line[256];
+    char path[512], line[256];
     snprintf(path, sizeof path, "%s/pairs.csv", dir);
     DfmError err = {0};
     assert_int_equal(fmap_eval_write_pairs_csv(path, r, 4, &err), 0);
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    assert_int_not_equal(access(tmp, F_OK), 0);  // renamed into place
+    // Renamed into place: the directory holds pairs.csv only, no temporary file.
+    DIR *d = opendir(dir);
+    assert_non_null(d);
+    int n_entries = 0;
+    for (struct dirent *de; (de = readdir(d));)
+        if (strcmp(de->d_name, ".") && strcmp(de->d_name, "..")) {
+            assert_string_equal(de->d_name, "pairs.csv");
+            n_entries++;
+        }
+    closedir(d);
+    assert_int_equal(n_entries, 1);
     FILE *f = fopen(path, "r");
     assert_non_null(f);
     assert_non_null(fgets(line, sizeof line, f));

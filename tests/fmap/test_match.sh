@@ -27,7 +27,7 @@ cat "$T/out.txt"
 check "exit code 0" "[ $rc -eq 0 ]"
 check "one line per source vertex ($NS)" "[ \$(wc -l < '$T/map.txt') -eq $NS ]"
 check "values are integers in [0, $NT)" "awk -v n=$NT '!/^[0-9]+\$/ || \$1 >= n {bad=1} END {exit bad}' '$T/map.txt'"
-check "no temporary file left" "[ ! -e '$T/map.txt.tmp' ]"
+check "no temporary file left" "[ -z \"\$(ls '$T' | grep '^map\.txt\.tmp')\" ]"
 err=$(sed -n 's/^mean geodesic error x100: \([0-9.]*\).*/\1/p' "$T/out.txt")
 check "sensible error (< 8 x100, got '$err')" "[ -n '$err' ] && awk -v e='$err' 'BEGIN {exit !(e > 0.3 && e < 8)}'"
 # 2. Without ZoomOut: also a valid map.
