@@ -12,9 +12,8 @@ mkdir -p build  # a fresh clone has no build/ yet: the logs below go beside the 
 cmake -S . -B "$BUILD" -DCMAKE_BUILD_TYPE=Release > "$BUILD.configure.log" 2>&1 || { cat "$BUILD.configure.log"; exit 1; }
 cmake --build "$BUILD" -j"$(nproc)" --target dfm > "$BUILD.build.log" 2>&1 || { tail -40 "$BUILD.build.log"; exit 1; }
 DFM="$BUILD/dfm"
-# Idle OpenMP workers sleep instead of spinning: on shared or busy cores spinning workers
-# made a training step up to 7x slower here (measured: 13.2 s vs 1.9 s per FAUST_r step).
-export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}
+# dfm bounds the OpenMP workers' spin-wait itself (GOMP_SPINCOUNT=10000 unless OMP_WAIT_POLICY or
+# GOMP_SPINCOUNT is set; train/main.c): long spinning made steps up to 7x slower on busy cores.
 RUN=runs/demo
 rm -f "$RUN/final.safetensors"
 "$DFM" train configs/demo.yaml --set train.out_dir="$RUN" "$@"

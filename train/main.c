@@ -1,4 +1,5 @@
 // dfm: the command-line program. Each subcommand lives in its own cmd_*.c file.
+#include <malloc.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -27,19 +28,34 @@ static void usage(FILE *f) {
     fprintf(f, "\nRun 'dfm COMMAND --help' for the options of a command.\n");
 }
 
-// libgomp reads OMP_WAIT_POLICY once, when the program loads. Idle OpenMP workers that
-// spin (the default) fight OpenBLAS and everything else for the cores; on this 2-core
-// machine under load that made the eigensolver 17x slower. So unless the user chose a
-// policy, set PASSIVE and re-execute ourselves once (the environment then carries it).
-static void ensure_passive_omp_wait(char **argv) {
-    if (getenv("OMP_WAIT_POLICY")) return;
-    if (setenv("OMP_WAIT_POLICY", "PASSIVE", 1) != 0) return;
+// libgomp reads its wait policy once, when the program loads. Idle OpenMP workers that
+// spin for long (the default: 300,000 spins, milliseconds) fight OpenBLAS and everything else
+// for the cores; on this 2-core machine under load that made the eigensolver 17x slower.
+// Sleeping at once (OMP_WAIT_POLICY=PASSIVE) cost 11% of a FAUST_r training step instead
+// (0.333 s against 0.296 s: every parallel region then wakes its workers through the kernel).
+// A short spin keeps both: unless the user chose, set GOMP_SPINCOUNT=10000 (tens of µs) and
+// re-execute ourselves once (the environment then carries it).
+static void ensure_short_omp_spin(char **argv) {
+    if (getenv("OMP_WAIT_POLICY") || getenv("GOMP_SPINCOUNT")) return;
+    if (setenv("GOMP_SPINCOUNT", "10000", 1) != 0) return;
     execv("/proc/self/exe", argv);
     // exec failed (no /proc): carry on with the default policy.
 }
 
+// Training on a dataset too large to keep in memory prepares two shapes per step (about 15 MB
+// each on FAUST_r) and frees them after it. glibc hands such blocks back to the kernel on free
+// (mmap above M_MMAP_THRESHOLD, heap trimming above M_TRIM_THRESHOLD), so every step faulted
+// its pages in again: 10,000 minor faults and 80 ms of kernel time per step (FAUST_r, 150 steps:
+// 1.6 M faults, 12.7 s system time; 0.11 M and 3.0 s with this).
+// Keeping freed memory in the process costs nothing beyond the peak, which is reached anyway.
+static void keep_freed_memory(void) {
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
+}
+
 int main(int argc, char **argv) {
-    ensure_passive_omp_wait(argv);
+    ensure_short_omp_spin(argv);
+    keep_freed_memory();
     if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
         usage(argc < 2 ? stderr : stdout);
         return argc < 2 ? 2 : 0;
