@@ -12,8 +12,8 @@ model:                 # DiffusionNet reference defaults
   dropout: 0.5
   out_features: 128
   k_eig: 128
-  input: hks           # 16 scales, t in logspace(-2, 0): intrinsic, no rotation augmentation needed
-  n_descr: 16
+  input: wks           # 128 energies, intrinsic (HKS 16 gave 2.684 after 1,600 steps, xyz with up-axis
+  n_descr: 128         # rotations 2.784 after 3,000)
 fmap:
   k: 30
   mu: 1.0e-3
@@ -27,7 +27,7 @@ optim:
   schedule: cosine
   min_lr: 1.0e-5
 train:
-  steps: 1600          # about 1 hour here at 2-2.5 s/step on 2 shared cores
+  steps: 3000          # 15.5 min here on 2 shared cores (0.31 s/step)
   checkpoint_every: 200
   seed: 1
   log_every: 50
