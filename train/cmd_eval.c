@@ -150,6 +150,7 @@ static int parse_krange(const char *s, int *k0, int *k1) {
 typedef struct PairOut {
     int src, tgt;
     double err_x100;  // NAN without ground truth
+    double sym_x100;  // against the symmetric ground truth; NAN without it
     double seconds;
     double *errors;   // (n_gt) per-point errors, or NULL
     int n_err;
@@ -359,13 +360,25 @@ int cmd_eval(int argc, char **argv) {
             goto done;
         }
         po[q].seconds = (dfm_now_ms() - t0) / 1000;
-        po[q].err_x100 = NAN;
+        po[q].err_x100 = po[q].sym_x100 = NAN;
         if (sx->gt && sy->gt) {
             any_gt = true;
             if (tab_for != po[q].tgt) {
                 fmap_geo_table_free(&tab);
                 memset(&tab, 0, sizeof tab);
-                if (fmap_geo_table_build(&tab, &sy->mesh, sy->gt, sy->n_gt, &err)) {
+                // From the ground-truth vertices and, when there is one, the symmetric ones.
+                int ns = sy->n_gt + (sy->sym ? sy->n_sym : 0);
+                int *srcs = malloc(sizeof(int) * (size_t)ns);
+                if (!srcs) {
+                    free(p2p);
+                    dfm_error_set(&err, "out of memory");
+                    goto done;
+                }
+                memcpy(srcs, sy->gt, sizeof(int) * (size_t)sy->n_gt);
+                if (sy->sym) memcpy(srcs + sy->n_gt, sy->sym, sizeof(int) * (size_t)sy->n_sym);
+                int trc = fmap_geo_table_build(&tab, &sy->mesh, srcs, ns, &err);
+                free(srcs);
+                if (trc) {
                     free(p2p);
                     goto done;
                 }
@@ -378,6 +391,12 @@ int cmd_eval(int argc, char **argv) {
                 fmap_eval_pair(po[q].errors, &po[q].err_x100, p2p, sx->mesh.nv, sx->gt, sy->gt, n, &tab, &err)) {
                 free(p2p);
                 if (!err.failed) dfm_error_set(&err, "out of memory");
+                goto done;
+            }
+            int nsym = sx->n_gt < sy->n_sym ? sx->n_gt : sy->n_sym;
+            if (sy->sym &&
+                fmap_eval_pair(NULL, &po[q].sym_x100, p2p, sx->mesh.nv, sx->gt, sy->sym, nsym, &tab, &err)) {
+                free(p2p);
                 goto done;
             }
         }
@@ -402,6 +421,8 @@ int cmd_eval(int argc, char **argv) {
         snprintf(res[n_res].tgt, sizeof res[n_res].tgt, "%.63s", ds.shapes[po[q].tgt].name);
         res[n_res].err_x100 = po[q].err_x100;
         res[n_res].seconds = po[q].seconds;
+        res[n_res].has_sym = !isnan(po[q].sym_x100);
+        res[n_res].sym_x100 = po[q].sym_x100;
         n_points += po[q].n_err;
         n_res++;
     }

@@ -147,6 +147,8 @@ int dataset_open(Dataset *ds, const char *dir, const char *train_list, const cha
         char rel[DATASET_NAME_MAX + 16];
         snprintf(rel, sizeof rel, "corres/%s.vts", s->name);
         if (!fs_join(s->gt_path, sizeof s->gt_path, dir, rel) && !fs_is_file(s->gt_path)) s->gt_path[0] = '\0';
+        snprintf(rel, sizeof rel, "corres/%s.sym.vts", s->name);
+        if (!fs_join(s->sym_path, sizeof s->sym_path, dir, rel) && !fs_is_file(s->sym_path)) s->sym_path[0] = '\0';
     }
     // Split lists.
     char lp[4096];
@@ -181,6 +183,7 @@ void dataset_free(Dataset *ds, const OpsProvider *ops) {
         Shape *s = &ds->shapes[i];
         mesh_free(&s->mesh);
         free(s->gt);
+        free(s->sym);
         if (s->has_ops && ops && ops->release) ops->release(ops->ctx, &s->ops);
     }
     free(ds->shapes);
@@ -204,6 +207,24 @@ static int load_one(Shape *s, bool need_gt, DfmError *err) {
         mesh_free(&s->mesh);
         return dfm_error_set(err, "shape '%s': no ground truth (expected corres/%s.vts beside off/); supervised "
                                   "training and evaluation need it", s->name, s->name);
+    }
+    if (s->gt && s->sym_path[0]) {
+        if (vts_read(s->sym_path, s->mesh.nv, &s->sym, &s->n_sym, err)) {
+            free(s->gt);
+            s->gt = NULL;
+            s->n_gt = 0;
+            mesh_free(&s->mesh);
+            return -1;
+        }
+        if (s->n_sym != s->n_gt) {
+            int rc = dfm_error_set(err, "%s: %d lines, but %s has %d: line i of both is template point i; fix or "
+                                        "remove the .sym.vts file", s->sym_path, s->n_sym, s->gt_path, s->n_gt);
+            free(s->gt), free(s->sym);
+            s->gt = s->sym = NULL;
+            s->n_gt = s->n_sym = 0;
+            mesh_free(&s->mesh);
+            return rc;
+        }
     }
     s->loaded = true;
     return 0;

@@ -3,6 +3,9 @@
 // Layout (FAUST_r's, which works as is; the demo data is written the same way):
 //   DIR/off/<name>.off|.obj|.ply   meshes (or directly DIR/<name>.<ext>)
 //   DIR/corres/<name>.vts          optional ground truth (line i = template point i)
+//   DIR/corres/<name>.sym.vts      optional symmetric ground truth: line i = the vertex at the
+//                                  left-right mirror image of template point i (FAUST_r has it);
+//                                  dfm eval uses it to tell flipped maps from bad ones
 //   DIR/train.txt, DIR/test.txt    optional split lists, one name per line
 // Without split lists every mesh found is in both splits (sorted by name).
 //
@@ -39,6 +42,9 @@ typedef struct Shape {
     MeshNormalization norm;     // to undo it (coloured output meshes)
     int *gt;                    // (n_gt) 0-based vertex ids, or NULL
     int n_gt;
+    char sym_path[4096];        // "" when there is no symmetric ground truth file
+    int *sym;                   // (n_sym) 0-based vertex ids, or NULL
+    int n_sym;
     Operators ops;              // valid when has_ops (kept in memory)
     bool has_ops;
 } Shape;

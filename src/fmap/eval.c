@@ -116,7 +116,7 @@ void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_
     memset(s, 0, sizeof *s);
     s->n_pairs = n_pairs;
     if (n_pairs < 1) {
-        s->mean_x100 = s->median_x100 = s->min_x100 = s->max_x100 = NAN;
+        s->mean_x100 = s->median_x100 = s->min_x100 = s->max_x100 = s->sym_aware_mean_x100 = NAN;
         return;
     }
     double *v = malloc(sizeof(double) * (size_t)n_pairs);
@@ -133,6 +133,15 @@ void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_
     }
     s->mean_x100 = sum / n_pairs;
     s->mean_seconds = sec / n_pairs;
+    double sym_sum = 0;
+    for (int i = 0; i < n_pairs; i++)
+        if (pairs[i].has_sym) {
+            double e = pairs[i].err_x100, m = pairs[i].sym_x100;
+            s->n_sym++;
+            if (m < e) s->n_flipped++;
+            sym_sum += m < e ? m : e;
+        }
+    s->sym_aware_mean_x100 = s->n_sym ? sym_sum / s->n_sym : NAN;
     if (v) {
         qsort(v, (size_t)n_pairs, sizeof(double), cmp_double);
         s->median_x100 = n_pairs % 2 ? v[n_pairs / 2] : 0.5 * (v[n_pairs / 2 - 1] + v[n_pairs / 2]);
@@ -147,9 +156,15 @@ void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_
 int fmap_eval_write_pairs_csv(const char *path, const FmapPairResult *pairs, int n_pairs, DfmError *err) {
     AtomicFile af;
     if (atomic_file_open(&af, path, "w", err)) return -1;
-    fprintf(af.f, "source,target,error_x100,seconds\n");
-    for (int i = 0; i < n_pairs; i++)
-        fprintf(af.f, "%s,%s,%.6f,%.6f\n", pairs[i].src, pairs[i].tgt, pairs[i].err_x100, pairs[i].seconds);
+    bool any_sym = false;
+    for (int i = 0; i < n_pairs; i++) any_sym |= pairs[i].has_sym;
+    fprintf(af.f, "source,target,error_x100,seconds%s\n", any_sym ? ",error_sym_x100" : "");
+    for (int i = 0; i < n_pairs; i++) {
+        fprintf(af.f, "%s,%s,%.6f,%.6f", pairs[i].src, pairs[i].tgt, pairs[i].err_x100, pairs[i].seconds);
+        if (any_sym && pairs[i].has_sym) fprintf(af.f, ",%.6f", pairs[i].sym_x100);
+        else if (any_sym) fprintf(af.f, ",");
+        fprintf(af.f, "\n");
+    }
     return atomic_file_commit(&af, err);
 }
 
@@ -170,6 +185,12 @@ void fmap_eval_print_table(FILE *f, const char *title, const FmapEvalSummary *s,
     fprintf(f, "  %-26s %.3f\n", "median pair x100", s->median_x100);
     fprintf(f, "  %-26s %.3f / %.3f\n", "min / max pair x100", s->min_x100, s->max_x100);
     if (s->mean_seconds > 0) fprintf(f, "  %-26s %.4f\n", "seconds per pair", s->mean_seconds);
+    if (s->n_sym > 0) {
+        fprintf(f, "  %-26s %d of %d (closer to the mirrored ground truth)\n", "left-right flipped pairs",
+                s->n_flipped, s->n_sym);
+        fprintf(f, "  %-26s %.3f (mirror images counted as correct)\n", "symmetry-aware mean x100",
+                s->sym_aware_mean_x100);
+    }
     if (pck && thresholds && nt > 0) {
         static const double show[] = {0.0, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25};
         fprintf(f, "  PCK:");

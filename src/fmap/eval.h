@@ -16,6 +16,7 @@
 #ifndef DFM_FMAP_EVAL_H
 #define DFM_FMAP_EVAL_H
 
+#include <stdbool.h>
 #include <stdio.h>
 
 #include "core/error.h"
@@ -68,6 +69,10 @@ typedef struct FmapPairResult {
     char tgt[64];      // target shape name
     double err_x100;   // mean geodesic error ×100
     double seconds;    // time spent computing the map (0 if not measured)
+    bool has_sym;      // sym_x100 is set (the target has a symmetric ground truth)
+    double sym_x100;   // mean error ×100 against the symmetric ground truth: gt_x[i] should map to
+                       // the mirror image sym_y[i] of template point i. Lower than err_x100 means
+                       // the map is left-right flipped rather than merely inaccurate.
 } FmapPairResult;
 
 // Summary over pairs.
@@ -77,11 +82,16 @@ typedef struct FmapEvalSummary {
     double median_x100;  // median pair score (mean of the two middle ones for even counts)
     double min_x100, max_x100;
     double mean_seconds;
+    int n_sym;            // pairs with has_sym
+    int n_flipped;        // of those, pairs with sym_x100 < err_x100 (left-right flipped)
+    double sym_aware_mean_x100;  // mean of min(err, sym) over the n_sym pairs (NAN if none):
+                                 // the score if symmetric matches counted as correct
 } FmapEvalSummary;
 
 void fmap_eval_summarize(FmapEvalSummary *s, const FmapPairResult *pairs, int n_pairs);
 
-// CSV "source,target,error_x100,seconds" with one row per pair, then nothing else; written to
+// CSV "source,target,error_x100,seconds" with one row per pair (plus a column error_sym_x100,
+// empty where unknown, when any pair has_sym), then nothing else; written to
 // a unique path.tmp.XXXXXX and renamed (core/atomic_file.h). Returns 0 or -1 with err naming
 // the path.
 int fmap_eval_write_pairs_csv(const char *path, const FmapPairResult *pairs, int n_pairs, DfmError *err);

@@ -100,6 +100,47 @@ static void test_faust_ground_truth_floor(void **state) {
     for (int s = 0; s < NS; s++) mesh_free(&m[s]), free(g[s]);
 }
 
+// The symmetric ground truth (corres/*.sym.vts): the mirrored ground-truth map scores at the
+// floor against it and far off against the ground truth, and the other way round for the
+// true map, which is how dfm eval tells a left-right flip from an inaccurate map.
+static void test_faust_mirrored_map(void **state) {
+    (void)state;
+    char p[4096];
+    DfmError err = {0};
+    Mesh m[2];
+    int *g[2], *sy[2], n[2], ns[2];
+    for (int s = 0; s < 2; s++) {
+        snprintf(p, sizeof p, "%s/FAUST_r/off/tr_reg_%03d.off", g_data, 85 + 7 * s);
+        assert_int_equal(mesh_read(p, &m[s], &err), 0);
+        assert_int_equal(mesh_normalize(&m[s], NULL, &err), 0);
+        snprintf(p, sizeof p, "%s/FAUST_r/corres/tr_reg_%03d.vts", g_data, 85 + 7 * s);
+        assert_int_equal(vts_read(p, m[s].nv, &g[s], &n[s], &err), 0);
+        snprintf(p, sizeof p, "%s/FAUST_r/corres/tr_reg_%03d.sym.vts", g_data, 85 + 7 * s);
+        assert_int_equal(vts_read(p, m[s].nv, &sy[s], &ns[s], &err), 0);
+        assert_int_equal(ns[s], n[s]);
+    }
+    int *both = malloc(sizeof(int) * 2 * n[1]);  // table sources: gt and sym vertices of the target
+    memcpy(both, g[1], sizeof(int) * n[1]);
+    memcpy(both + n[1], sy[1], sizeof(int) * n[1]);
+    FmapGeoTable tab;
+    assert_int_equal(fmap_geo_table_build(&tab, &m[1], both, 2 * n[1], &err), 0);
+    int *gt = malloc(sizeof(int) * m[0].nv), *mir = malloc(sizeof(int) * m[0].nv);
+    assert_int_equal(fmap_gt_pointmap(gt, m[0].nv, g[0], g[1], n[0], m[1].nv, &err), 0);
+    assert_int_equal(fmap_gt_pointmap(mir, m[0].nv, g[0], sy[1], n[0], m[1].nv, &err), 0);
+    double e_gt, e_gt_sym, e_mir, e_mir_sym;
+    assert_int_equal(fmap_eval_pair(NULL, &e_gt, gt, m[0].nv, g[0], g[1], n[0], &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_gt_sym, gt, m[0].nv, g[0], sy[1], n[0], &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_mir, mir, m[0].nv, g[0], g[1], n[0], &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_mir_sym, mir, m[0].nv, g[0], sy[1], n[0], &tab, &err), 0);
+    fprintf(stderr, "085 -> 092: true map %.3f (vs mirrored gt %.2f); mirrored map %.2f (vs mirrored gt %.3f)\n",
+            e_gt, e_gt_sym, e_mir, e_mir_sym);
+    assert_true(e_gt < 0.6 && e_mir_sym < 0.6);
+    assert_true(e_gt_sym > 20 && e_mir > 20);
+    free(gt), free(mir), free(both);
+    fmap_geo_table_free(&tab);
+    for (int s = 0; s < 2; s++) mesh_free(&m[s]), free(g[s]), free(sy[s]);
+}
+
 static void test_pck_monotone(void **state) {
     (void)state;
     enum { N = 20000, NT = 51 };
@@ -127,9 +168,14 @@ static void test_pck_monotone(void **state) {
 
 static void test_csv_and_summary(void **state) {
     (void)state;
-    FmapPairResult r[4] = {{"a", "b", 1.0, 0.5}, {"a", "c", 4.0, 0.25}, {"b", "c", 2.0, 0.75}, {"c", "d", 10.0, 0.5}};
+    FmapPairResult r[4] = {{"a", "b", 1.0, 0.5, false, 0},
+                           {"a", "c", 4.0, 0.25, false, 0},
+                           {"b", "c", 2.0, 0.75, false, 0},
+                           {"c", "d", 10.0, 0.5, false, 0}};
     FmapEvalSummary s;
     fmap_eval_summarize(&s, r, 4);
+    assert_int_equal(s.n_sym, 0);
+    assert_true(isnan(s.sym_aware_mean_x100));
     assert_true(s.n_pairs == 4 && fabs(s.mean_x100 - 4.25) < 1e-12 && fabs(s.median_x100 - 3.0) < 1e-12);
     assert_true(s.min_x100 == 1.0 && s.max_x100 == 10.0 && fabs(s.mean_seconds - 0.5) < 1e-12);
     fmap_eval_summarize(&s, r, 3);
@@ -169,6 +215,27 @@ static void test_csv_and_summary(void **state) {
     assert_int_equal(rows, 4);
     remove(path);
 
+    // With the symmetric ground truth on three pairs, one of them flipped (10 against 1.5).
+    r[0].has_sym = r[1].has_sym = r[3].has_sym = true;
+    r[0].sym_x100 = 40, r[1].sym_x100 = 4.5, r[3].sym_x100 = 1.5;
+    fmap_eval_summarize(&s, r, 4);
+    assert_int_equal(s.n_sym, 3);
+    assert_int_equal(s.n_flipped, 1);
+    assert_true(fabs(s.sym_aware_mean_x100 - (1.0 + 4.0 + 1.5) / 3) < 1e-12);
+    assert_true(fabs(s.mean_x100 - 4.25) < 1e-12);  // the plain mean is unchanged
+    assert_int_equal(fmap_eval_write_pairs_csv(path, r, 4, &err), 0);
+    f = fopen(path, "r");
+    assert_non_null(f);
+    assert_non_null(fgets(line, sizeof line, f));
+    assert_string_equal(line, "source,target,error_x100,seconds,error_sym_x100\n");
+    assert_non_null(fgets(line, sizeof line, f));
+    assert_string_equal(line, "a,b,1.000000,0.500000,40.000000\n");
+    assert_non_null(fgets(line, sizeof line, f));
+    assert_non_null(fgets(line, sizeof line, f));
+    assert_string_equal(line, "b,c,2.000000,0.750000,\n");  // unknown: empty
+    fclose(f);
+    remove(path);
+
     double thr[3] = {0, 0.1, 0.2}, pck[3] = {0.1, 0.5, 0.9};
     snprintf(path, sizeof path, "%s/pck.csv", dir);
     assert_int_equal(fmap_eval_write_pck_csv(path, thr, pck, 3, &err), 0);
@@ -198,6 +265,7 @@ static void test_csv_and_summary(void **state) {
     fmap_eval_print_table(mf, "t", &s, thr, pck, 3);
     fclose(mf);
     assert_non_null(strstr(buf, "mean geodesic error x100   4.250"));
+    assert_non_null(strstr(buf, "left-right flipped pairs   1 of 3"));
 }
 
 int main(void) {
@@ -205,6 +273,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_exact_map_scores_zero),
         cmocka_unit_test(test_faust_ground_truth_floor),
+        cmocka_unit_test(test_faust_mirrored_map),
         cmocka_unit_test(test_pck_monotone),
         cmocka_unit_test(test_csv_and_summary),
     };

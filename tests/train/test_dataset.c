@@ -144,6 +144,30 @@ static void test_pairs_file_and_errors(void **state) {
     assert_int_equal(dataset_load(&ds, ds.train, ds.n_train, false, &err), 0);  // unsupervised: fine
     dataset_free(&ds, NULL);
     rename("/tmp/dfm_ds_saved.vts", gt);
+    // A symmetric ground truth is read beside the ground truth; one of another length is an
+    // error naming the file.
+    dfm_error_clear(&err);
+    char sym[512], cmd[1200];
+    snprintf(sym, sizeof sym, "%s/corres/demo_01.sym.vts", g_dir);
+    snprintf(cmd, sizeof cmd, "cp %s/corres/demo_01.vts %s", g_dir, sym);
+    assert_int_equal(system(cmd), 0);
+    assert_int_equal(dataset_open(&ds, g_dir, "train.txt", "test.txt", &err), 0);
+    int i1 = dataset_find(&ds, "demo_01"), i0 = dataset_find(&ds, "demo_00");
+    assert_int_equal(dataset_load(&ds, &i1, 1, true, &err), 0);
+    assert_non_null(ds.shapes[i1].sym);
+    assert_int_equal(ds.shapes[i1].n_sym, ds.shapes[i1].n_gt);
+    assert_int_equal(dataset_load(&ds, &i0, 1, true, &err), 0);
+    assert_null(ds.shapes[i0].sym);  // none there
+    dataset_free(&ds, NULL);
+    write_text(g_dir, "corres/demo_01.sym.vts", "1\n2\n3\n");
+    assert_int_equal(dataset_open(&ds, g_dir, "train.txt", "test.txt", &err), 0);
+    i1 = dataset_find(&ds, "demo_01");
+    assert_int_equal(dataset_load(&ds, &i1, 1, true, &err), -1);
+    assert_non_null(strstr(err.msg, "demo_01.sym.vts: 3 lines"));
+    print_message("bad symmetric ground truth: %s\n", err.msg);
+    dataset_free(&ds, NULL);
+    unlink(sym);
+    dfm_error_clear(&err);
     write_text(g_dir, "off/demo_09.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 zero\n3 0 1 2\n");
     assert_int_equal(dataset_open(&ds, g_dir, "", "", &err), 0);
     assert_false(ds.has_lists);
