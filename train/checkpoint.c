@@ -67,8 +67,10 @@ int checkpoint_save(const char *path, const ParamSet *ps, const Adam *opt, long 
     }
     if (config_yaml) st_writer_meta(&w, "config", config_yaml);
     char tnum[32];
-    snprintf(tnum, sizeof tnum, "%d", threads);
-    if (threads > 0) st_writer_meta(&w, "threads", tnum);
+    if (threads > 0) {
+        snprintf(tnum, sizeof tnum, "%d", threads);
+        st_writer_meta(&w, "threads", tnum);
+    }
     int rc = st_writer_write(&w, path, err);
     st_writer_free(&w);
     for (int i = 0; i < 2 * ps->n; i++) free(names[i]);

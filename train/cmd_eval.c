@@ -393,9 +393,8 @@ int cmd_eval(int argc, char **argv) {
                 if (!err.failed) dfm_error_set(&err, "out of memory");
                 goto done;
             }
-            int nsym = sx->n_gt < sy->n_sym ? sx->n_gt : sy->n_sym;
-            if (sy->sym &&
-                fmap_eval_pair(NULL, &po[q].sym_x100, p2p, sx->mesh.nv, sx->gt, sy->sym, nsym, &tab, &err)) {
+            // The same n points against the mirror images (dataset_load makes n_sym = n_gt).
+            if (sy->sym && fmap_eval_pair(NULL, &po[q].sym_x100, p2p, sx->mesh.nv, sx->gt, sy->sym, n, &tab, &err)) {
                 free(p2p);
                 goto done;
             }

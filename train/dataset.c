@@ -209,21 +209,16 @@ static int load_one(Shape *s, bool need_gt, DfmError *err) {
                                   "training and evaluation need it", s->name, s->name);
     }
     if (s->gt && s->sym_path[0]) {
-        if (vts_read(s->sym_path, s->mesh.nv, &s->sym, &s->n_sym, err)) {
-            free(s->gt);
-            s->gt = NULL;
-            s->n_gt = 0;
-            mesh_free(&s->mesh);
-            return -1;
-        }
-        if (s->n_sym != s->n_gt) {
-            int rc = dfm_error_set(err, "%s: %d lines, but %s has %d: line i of both is template point i; fix or "
-                                        "remove the .sym.vts file", s->sym_path, s->n_sym, s->gt_path, s->n_gt);
+        int rc = vts_read(s->sym_path, s->mesh.nv, &s->sym, &s->n_sym, err);
+        if (!rc && s->n_sym != s->n_gt)
+            rc = dfm_error_set(err, "%s: %d lines, but %s has %d: line i of both is template point i; fix or "
+                                    "remove the .sym.vts file", s->sym_path, s->n_sym, s->gt_path, s->n_gt);
+        if (rc) {
             free(s->gt), free(s->sym);
             s->gt = s->sym = NULL;
             s->n_gt = s->n_sym = 0;
             mesh_free(&s->mesh);
-            return rc;
+            return -1;
         }
     }
     s->loaded = true;
