@@ -35,6 +35,16 @@ int shifted_solver_init(ShiftedSolver *ss, const SparseD *L, const double *mass,
     } else {
         ss->c.supernodal = CHOLMOD_AUTO;
     }
+    // Fill-reducing ordering: CHOLMOD's default tries AMD and moves to METIS only when AMD's fill
+    // is very high, which on surface meshes happens from about 100k vertices on. From
+    // CHOLMOD_METIS_MIN_ROWS on, METIS (nested dissection) directly: measured on a 41k-vertex
+    // mesh, factor 0.52 -> 0.23 s and a solve 5.7 -> 4.4 ms (fill 2.38M -> 1.79M); at 164k the
+    // default picked METIS itself (the same factor); below, AMD stays (FAUST_r, 5k: AMD's fill
+    // is the smaller, 82k against 95k).
+    if (n >= CHOLMOD_METIS_MIN_ROWS) {
+        ss->c.nmethods = 1;
+        ss->c.method[0].ordering = CHOLMOD_METIS;
+    }
     // The CSR arrays of a symmetric matrix are its CSC arrays; stype 1 reads the upper triangle.
     cholmod_sparse *S = &ss->S;
     S->nrow = S->ncol = (size_t)n;

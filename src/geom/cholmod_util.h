@@ -14,6 +14,9 @@
 #include "core/error.h"
 #include "geom/sparse.h"
 
+// From this many rows on, the factor is ordered by METIS instead of CHOLMOD's default choice.
+#define CHOLMOD_METIS_MIN_ROWS 20000
+
 typedef struct ShiftedSolver {
     cholmod_common c;
     cholmod_sparse S;      // header over L's pattern (stype 1: upper triangle used)

@@ -87,6 +87,11 @@
 #define EIGS_TRUST 1e-6        // relative margin inside a band's farthest eigenvalue
 #define EIGS_OVERLAP 4.0       // eigenvalues of overlap aimed for between bands
 #define EIGS_DEFAULT_BAND 24   // band_nev default (tuned on FAUST_r, K = 128)
+// Large meshes: a factorisation costs far more than ARPACK's work per band (164k vertices: 2.3 s
+// against 6 ms at 5k), so fewer, wider bands. Measured with K = 50 (1 band against 3):
+// 41k vertices 2.5 s against 3.8 s CPU, 164k 13.0 s against 17.4 s.
+#define EIGS_LARGE_V 20000
+#define EIGS_LARGE_BAND 64
 #define EIGS_DENSE_MAX 800     // dense LAPACK below this many vertices
 #define EIGS_ORTH_TOL 1e-12    // merge step when max|ΨᵀΨ - I| exceeds this...
 #define EIGS_CHOL_TOL 1e-8     // ...Cholesky orthonormalisation up to this, Rayleigh-Ritz beyond
@@ -847,7 +852,7 @@ int geom_eigs_ex(const SparseD *L, const double *mass, int k, double tol, const 
         rc = shifted_solver_init(&c.ss, L, mass, 0, err);
         st->ms_analyze = dfm_now_ms() - ta;
         double sigma0 = opt.sigma != 0 ? opt.sigma : geom_eigs_default_sigma(L, mass);
-        int band_nev = opt.band_nev > 0 ? opt.band_nev : EIGS_DEFAULT_BAND;
+        int band_nev = opt.band_nev > 0 ? opt.band_nev : n >= EIGS_LARGE_V ? EIGS_LARGE_BAND : EIGS_DEFAULT_BAND;
         int pool_cap = k + (band_nev > k + 2 ? k + 2 : band_nev) + 24;
         if (rc == 0 && pool_init(&pool, n, pool_cap)) rc = dfm_error_set(err, "geom_eigs: out of memory");
         int single = 1;
