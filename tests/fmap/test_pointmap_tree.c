@@ -5,8 +5,8 @@
 // of fmap_pointmap_from_C (V ≥ FMAP_NN_TREE_MIN_REFS) on a smooth synthetic embedding; a real
 // FAUST_r pair's first point map. The linear-time warm-search clusters (fmap/nn_cells.h): a
 // partition, exactly fmap_nn_clusters_build's for one chunk, and the warm search with them equal
-// to the brute force. Clear errors on bad input. tools/test.sh reruns this under every OpenBLAS
-// kernel the CPU has.
+// to the brute force (all-zero and near guesses). Clear errors on bad input. tools/test.sh reruns
+// this under every OpenBLAS kernel the CPU has.
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -222,6 +222,9 @@ static void test_chunked_clusters(void **state) {
     free(seen);
     int *ref = malloc(sizeof(int) * nq), *nn = malloc(sizeof(int) * nq), *guess = calloc((size_t)nq, sizeof(int));
     assert_int_equal(fmap_nn_search(ref, NULL, q, nq, dim, r, n, dim, dim, &err), 0);
+    assert_int_equal(fmap_nn_search_warm(nn, q, nq, dim, r, n, dim, dim, &cl, guess, NULL, &err), 0);
+    assert_memory_equal(nn, ref, sizeof(int) * nq);
+    for (int i = 0; i < nq; i++) guess[i] = (ref[i] + 7) % n;
     assert_int_equal(fmap_nn_search_warm(nn, q, nq, dim, r, n, dim, dim, &cl, guess, NULL, &err), 0);
     assert_memory_equal(nn, ref, sizeof(int) * nq);
     fmap_nn_clusters_free(&cl);
