@@ -8,9 +8,11 @@
 // its own remeshing (rotated and jittered sampling, shuffled vertices) and its own pose (limbs
 // bent, twist, stretch: a near-isometric deformation), written as OFF files and read back.
 // Each size runs in a child process (its peak resident memory is the child's maxrss).
-// Stages (wall ms, both shapes summed where per shape): read, Laplacian (normalise + cotan L +
-// mass), eigenbasis (K = K1 eigenpairs), descriptors (WKS), FM fit (operators + solve), the
-// first point-map search, ZoomOut K0 → K1; and the mean Euclidean error ×100 (3-D distance on
+// Stages (both shapes summed where per shape): read, Laplacian (normalise + cotan L + mass),
+// eigenbasis (K = K1 eigenpairs), descriptors (WKS, and the warm-search clusters of
+// fmap/nn_cells.h), FM fit (operators + solve), the first point-map search, ZoomOut K0 → K1, as
+// fmap_axiomatic_shape_load_pair and fmap_axiomatic_match time them (no operator cache: every
+// basis is built); and the mean Euclidean error ×100 (3-D distance on
 // the unit-area target, over the 1,000 ground-truth points) before and after ZoomOut, so a
 // fast but wrong match shows. Wall and process CPU times are printed (the machine is shared:
 // CPU time is the steadier figure). Then the growth exponent of each stage's CPU time

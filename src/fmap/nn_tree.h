@@ -26,12 +26,13 @@
 // result depends on that order.
 //
 // Cost, measured on the first point map (k = 35) of generated creature pairs (bench/run
-// large_mesh): the nodes opened per query grow slowly (≈ 600 at 41k, 850 at 164k vertices), so
-// a search costs about V^1.2 instead of V²: 10.5 s CPU at 164k against 31 s brute force. The
-// first map's distances are extremely concentrated (the fitted C is small, so every reference is
-// nearly as far as the nearest: 22% of them within 1% of it at 41k), which is what keeps the
-// tree from pruning more. Worst case (uniform noise in high dimension) the work is the brute
-// force's, still exact.
+// large_mesh, process CPU time, 2 threads): ≈ 600 nodes opened per query at 41k vertices, 850 at
+// 164k; the whole search grows like V^1.5 (fitted over 25k..199k) instead of V²: 11 s at 164k
+// against 31 s for the brute force, 14.5 s at 199k. The first map's distances are extremely
+// concentrated (the fitted C is small, so every reference is nearly as far as the nearest: 22%
+// of them within 1% of it at 41k), which is what keeps the tree from pruning more; with good
+// guesses (ZoomOut) far fewer nodes open. Worst case (uniform noise in high dimension) the work
+// is the brute force's, still exact.
 // Memory: per reference row dim + 1 floats (the leaf score rows), about m/6 doubles of boxes
 // and 4 ints; the rows themselves are borrowed.
 #ifndef DFM_FMAP_NN_TREE_H
