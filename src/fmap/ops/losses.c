@@ -109,20 +109,21 @@ static void bij_backward(Graph *g, TapeEntry *e) {
 const OpDesc OP_FMAP_LOSS_BIJECTIVITY = {"fmap_loss_bijectivity", bij_backward};
 
 Tensor *fmap_loss_bijectivity(Graph *g, Tensor *cxy, Tensor *cyx) {
+    const char *name = OP_FMAP_LOSS_BIJECTIVITY.name;
     Tensor *req[2] = {cxy, cyx};
-    if (!graph_inputs_ok(g, OP_FMAP_LOSS_BIJECTIVITY.name, req, 2)) return NULL;
+    if (!graph_inputs_ok(g, name, req, 2)) return NULL;
     if (!is_square(cxy) || !is_square(cyx) || cxy->rows != cyx->rows)
-        return graph_fail(g, OP_FMAP_LOSS_BIJECTIVITY.name, cxy, cyx, "C_xy and C_yx must be square with the same k");
+        return graph_fail(g, name, cxy, cyx, "C_xy and C_yx must be square with the same k");
     int k = cxy->rows;
     size_t kk = (size_t)k * k;
     LossSaved *sv = new_saved(g, k, 0);
-    if (!sv) return graph_fail(g, OP_FMAP_LOSS_BIJECTIVITY.name, cxy, cyx, "out of memory");
+    if (!sv) return graph_fail(g, name, cxy, cyx, "out of memory");
     sv->d[0] = dup_double(g, cxy);
     sv->d[1] = dup_double(g, cyx);
     sv->d[2] = alloc_double(g, kk);
     sv->d[3] = alloc_double(g, kk);
     for (int i = 0; i < 4; i++)
-        if (!sv->d[i]) return graph_fail(g, OP_FMAP_LOSS_BIJECTIVITY.name, cxy, cyx, "out of memory");
+        if (!sv->d[i]) return graph_fail(g, name, cxy, cyx, "out of memory");
     mm(sv->d[2], sv->d[0], 0, sv->d[1], 0, 1.0, 0.0, k);
     mm(sv->d[3], sv->d[1], 0, sv->d[0], 0, 1.0, 0.0, k);
     sub_identity(sv->d[2], k);
@@ -152,19 +153,20 @@ static void orth_backward(Graph *g, TapeEntry *e) {
 const OpDesc OP_FMAP_LOSS_ORTHOGONALITY = {"fmap_loss_orthogonality", orth_backward};
 
 Tensor *fmap_loss_orthogonality(Graph *g, Tensor *cxy, Tensor *cyx) {
-    if (!graph_inputs_ok(g, OP_FMAP_LOSS_ORTHOGONALITY.name, &cxy, 1)) return NULL;  // cyx is optional
+    const char *name = OP_FMAP_LOSS_ORTHOGONALITY.name;
+    if (!graph_inputs_ok(g, name, &cxy, 1)) return NULL;  // cyx is optional
     if (!is_square(cxy) || (cyx && (!is_square(cyx) || cyx->rows != cxy->rows)))
-        return graph_fail(g, OP_FMAP_LOSS_ORTHOGONALITY.name, cxy, cyx, "C_xy and C_yx must be square with the same k");
+        return graph_fail(g, name, cxy, cyx, "C_xy and C_yx must be square with the same k");
     int k = cxy->rows, n_in = cyx ? 2 : 1;
     size_t kk = (size_t)k * k;
     LossSaved *sv = new_saved(g, k, 0);
-    if (!sv) return graph_fail(g, OP_FMAP_LOSS_ORTHOGONALITY.name, cxy, cyx, "out of memory");
+    if (!sv) return graph_fail(g, name, cxy, cyx, "out of memory");
     Tensor *ins[2] = {cxy, cyx};
     double v = 0.0;
     for (int m = 0; m < n_in; m++) {
         double *c = sv->d[2 * m] = dup_double(g, ins[m]);
         double *er = sv->d[2 * m + 1] = alloc_double(g, kk);
-        if (!c || !er) return graph_fail(g, OP_FMAP_LOSS_ORTHOGONALITY.name, cxy, cyx, "out of memory");
+        if (!c || !er) return graph_fail(g, name, cxy, cyx, "out of memory");
         mm(er, c, 1, c, 0, 1.0, 0.0, k);
         sub_identity(er, k);
         v += sqsum(er, kk);
@@ -200,21 +202,22 @@ const OpDesc OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY = {"fmap_loss_laplacian_commut
 
 Tensor *fmap_loss_laplacian_commutativity(Graph *g, Tensor *cxy, Tensor *cyx, const double *evals_x,
                                           const double *evals_y, double scale) {
-    if (!graph_inputs_ok(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, &cxy, 1)) return NULL;  // cyx is optional
+    const char *name = OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name;
+    if (!graph_inputs_ok(g, name, &cxy, 1)) return NULL;  // cyx is optional
     if (!is_square(cxy) || (cyx && (!is_square(cyx) || cyx->rows != cxy->rows)))
-        return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, "C_xy and C_yx must be square with the same k");
-    if (!evals_x || !evals_y) return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, "eigenvalues are NULL");
+        return graph_fail(g, name, cxy, cyx, "C_xy and C_yx must be square with the same k");
+    if (!evals_x || !evals_y) return graph_fail(g, name, cxy, cyx, "eigenvalues are NULL");
     int k = cxy->rows, n_in = cyx ? 2 : 1;
     double s = scale > 0.0 ? scale : fmax(evals_x[k - 1], evals_y[k - 1]);
     if (!(s > 0.0) || !isfinite(s)) {
         char msg[160];
         snprintf(msg, sizeof msg, "eigenvalue scale %g must be finite and > 0", s);
-        return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, msg);
+        return graph_fail(g, name, cxy, cyx, msg);
     }
     LossSaved *sv = new_saved(g, k, 0);
-    if (!sv) return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, "out of memory");
+    if (!sv) return graph_fail(g, name, cxy, cyx, "out of memory");
     double *w = sv->d[0] = alloc_double(g, (size_t)k * k);
-    if (!w) return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, "out of memory");
+    if (!w) return graph_fail(g, name, cxy, cyx, "out of memory");
     for (int i = 0; i < k; i++)
         for (int j = 0; j < k; j++) {
             double d = (evals_x[j] - evals_y[i]) / s;
@@ -224,7 +227,7 @@ Tensor *fmap_loss_laplacian_commutativity(Graph *g, Tensor *cxy, Tensor *cyx, co
     double v = 0.0;
     for (int m = 0; m < n_in; m++) {
         double *c = sv->d[1 + m] = dup_double(g, ins[m]);
-        if (!c) return graph_fail(g, OP_FMAP_LOSS_LAPLACIAN_COMMUTATIVITY.name, cxy, cyx, "out of memory");
+        if (!c) return graph_fail(g, name, cxy, cyx, "out of memory");
         for (int i = 0; i < k; i++)
             for (int j = 0; j < k; j++) {
                 double wij = m == 0 ? w[(size_t)i * k + j] : w[(size_t)j * k + i];
@@ -328,12 +331,13 @@ static void sup_backward(Graph *g, TapeEntry *e) {
 const OpDesc OP_FMAP_LOSS_SUPERVISED = {"fmap_loss_supervised", sup_backward};
 
 Tensor *fmap_loss_supervised(Graph *g, Tensor *c, const double *c_gt) {
-    if (!graph_inputs_ok(g, OP_FMAP_LOSS_SUPERVISED.name, &c, 1)) return NULL;
-    if (!c_gt) return graph_fail(g, OP_FMAP_LOSS_SUPERVISED.name, c, NULL, "C_gt is NULL");
+    const char *name = OP_FMAP_LOSS_SUPERVISED.name;
+    if (!graph_inputs_ok(g, name, &c, 1)) return NULL;
+    if (!c_gt) return graph_fail(g, name, c, NULL, "C_gt is NULL");
     size_t n = tensor_numel(c);
     LossSaved *sv = new_saved(g, c->rows, 0);
     double *d = sv ? (sv->d[0] = alloc_double(g, n)) : NULL;
-    if (!d) return graph_fail(g, OP_FMAP_LOSS_SUPERVISED.name, c, NULL, "out of memory");
+    if (!d) return graph_fail(g, name, c, NULL, "out of memory");
     for (size_t i = 0; i < n; i++) d[i] = (double)c->data[i] - c_gt[i];
     Tensor *ins[1] = {c};
     return finish_scalar(g, &OP_FMAP_LOSS_SUPERVISED, sqsum(d, n), ins, 1, sv);
