@@ -24,6 +24,7 @@
 #include "fmap/zoomout.h"
 #include "geom/mesh_io.h"
 #include "train/commands.h"
+#include "train/adapt.h"
 #include "train/config.h"
 #include "train/dataset.h"
 #include "train/fsutil.h"
@@ -39,7 +40,7 @@
 static void usage(FILE *f) {
     fprintf(f,
             "usage: dfm eval CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG]\n"
-            "                [--zoomout K0:K1] [--out DIR]\n"
+            "                [--zoomout K0:K1] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
             "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n\n"
             "Evaluates a checkpoint on pairs of shapes: --pairs FILE lists 'src tgt' names one pair a line;\n"
             "--test (the default) takes all pairs i < j of the split's test list; --val the validation pairs of\n"
@@ -49,6 +50,9 @@ static void usage(FILE *f) {
             "to K1 eigenfunctions (default: the checkpoint's eval.zoomout). --out DIR writes the point maps\n"
             "(DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv and the PCK curve (pck.csv, pck.png);\n"
             "without --out only errors.csv and the PCK curve are written, into runs/eval/<checkpoint name>.\n"
+            "--adapt N fine-tunes a copy of the network on each pair for N steps of the model's unsupervised\n"
+            "loss before its map is taken (test-time adaptation; the weights are restored for the next pair);\n"
+            "--adapt-lr LR sets its constant learning rate (default: the checkpoint's optim.lr).\n"
             "--render N also draws the first N pairs (in the order of --pairs, the test or the validation list) as\n"
             "DIR/<src>__<tgt>.png: source and target from the front and the back, the target coloured\n"
             "through the map by the source's colours (its normalised coordinates as RGB):\n"
@@ -124,6 +128,7 @@ int cmd_eval(int argc, char **argv) {
     const char *ckpt = NULL, *data = NULL, *pairs_file = NULL, *out_dir_arg = NULL, *zoom = NULL, *val_of = NULL;
     bool val = false;
     int n_render = 0;
+    AdaptParams adapt = {0, 0};
     VizPairImageOptions vopt = viz_pair_image_defaults();
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -143,6 +148,23 @@ int cmd_eval(int argc, char **argv) {
             zoom = argv[++i];
         } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
             out_dir_arg = argv[++i];
+        } else if (!strcmp(argv[i], "--adapt") && i + 1 < argc) {
+            char *end;
+            long v = strtol(argv[++i], &end, 10);
+            if (*end || end == argv[i] || v < 0 || v > 100000) {
+                fprintf(stderr, "dfm eval: --adapt needs a number of steps in [0, 100000] (got '%s')\n", argv[i]);
+                return 2;
+            }
+            adapt.steps = (int)v;
+        } else if (!strcmp(argv[i], "--adapt-lr") && i + 1 < argc) {
+            char *end;
+            errno = 0;
+            double v = strtod(argv[++i], &end);
+            if (*end || end == argv[i] || errno || !(v > 0 && v < 1)) {
+                fprintf(stderr, "dfm eval: --adapt-lr needs a learning rate in (0, 1) (got '%s')\n", argv[i]);
+                return 2;
+            }
+            adapt.lr = v;
         } else if (!strcmp(argv[i], "--render") && i + 1 < argc) {
             char *end;
             long v = strtol(argv[++i], &end, 10);
@@ -207,6 +229,11 @@ int cmd_eval(int argc, char **argv) {
         pipeline_model_free(&model);
         return 2;
     }
+    if (adapt_check(&cfg, &adapt, &err)) {
+        fprintf(stderr, "dfm eval: --adapt: %s\n", err.msg);
+        pipeline_model_free(&model);
+        return 2;
+    }
     const char *dir = data ? data : cfg.data.dir;
     char out_dir[4096];
     if (out_dir_arg) {
@@ -265,8 +292,9 @@ int cmd_eval(int argc, char **argv) {
             used[n_used++] = pairs[q];
         }
     free(is_used);
-    printf("evaluating %s on %d pairs of %d shapes from %s%s\n", ckpt, n_pairs, n_used, dir,
-           k1 ? " with ZoomOut" : "");
+    printf("evaluating %s on %d pairs of %d shapes from %s%s", ckpt, n_pairs, n_used, dir, k1 ? " with ZoomOut" : "");
+    if (adapt.steps > 0) printf(", each pair adapted for %d steps", adapt.steps);
+    printf("\n");
     int lrc = dataset_load(&ds, used, n_used, false, &err);
     if (!lrc) lrc = dataset_precompute(&ds, used, n_used, cfg.model.k_eig, &prov, true, stdout, &err);
     if (lrc) {
@@ -288,7 +316,7 @@ int cmd_eval(int argc, char **argv) {
             free(used);
             goto done;
         }
-        if (pipeline_model_features(&feat_data[i], &model, &sd[i], &err)) {
+        if (adapt.steps == 0 && pipeline_model_features(&feat_data[i], &model, &sd[i], &err)) {
             free(used);
             goto done;
         }
@@ -322,8 +350,19 @@ int cmd_eval(int argc, char **argv) {
             dfm_error_set(&err, "out of memory");
             goto done;
         }
-        if (pipeline_pair_pointmap(p2p, NULL, &model.g, x, y, feat_data[po[q].src], feat_data[po[q].tgt], P, &cfg, k0,
-                                   k1, &err)) {
+        real *fa = feat_data[po[q].src], *fb = feat_data[po[q].tgt], *aa = NULL, *ab = NULL;
+        double l0 = NAN, l1 = NAN;  // the adaptation's first and last loss
+        if (adapt.steps > 0) {
+            if (adapt_pair_features(&aa, &ab, &l0, &l1, &model, x, y, &adapt, &err)) {
+                free(p2p);
+                goto done;
+            }
+            fa = aa, fb = ab;
+        }
+        int prc = pipeline_pair_pointmap(p2p, NULL, &model.g, x, y, fa, fb, P, &cfg, k0, k1, &err);
+        free(aa);
+        free(ab);
+        if (prc) {
             free(p2p);
             goto done;
         }
@@ -381,7 +420,11 @@ int cmd_eval(int argc, char **argv) {
         }
         free(p2p);
         char extra[300];
-        snprintf(extra, sizeof extra, "%.100s -> %.100s: %.2f", sx->name, sy->name, po[q].err_x100);
+        if (adapt.steps > 0)
+            snprintf(extra, sizeof extra, "%.100s -> %.100s: %.2f (adaptation loss %.4g -> %.4g)", sx->name, sy->name,
+                     po[q].err_x100, l0, l1);
+        else
+            snprintf(extra, sizeof extra, "%.100s -> %.100s: %.2f", sx->name, sy->name, po[q].err_x100);
         progress_update(&prog, q + 1, extra);
     }
     progress_finish(&prog, NULL);
@@ -442,7 +485,7 @@ int cmd_eval(int argc, char **argv) {
         FmapEvalSummary sum;
         fmap_eval_summarize(&sum, res, n_res);
         char title[128];
-        snprintf(title, sizeof title, "%s%s", ckpt, k1 ? " + ZoomOut" : "");
+        snprintf(title, sizeof title, "%s%s%s", ckpt, adapt.steps > 0 ? " + adaptation" : "", k1 ? " + ZoomOut" : "");
         printf("\n");
         fmap_eval_print_table(stdout, title, &sum, th, pck, PCK_POINTS);
         snprintf(path, sizeof path, "%s/errors.csv", stage.stage);

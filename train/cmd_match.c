@@ -36,12 +36,13 @@
 #include "train/commands.h"
 #include "train/dataset.h"
 #include "train/ops_provider.h"
+#include "train/adapt.h"
 #include "train/pipeline.h"
 #include "viz/pair_image.h"
 
 static void match_usage(FILE *f) {
     fprintf(f,
-            "usage: dfm match SRC TGT [--model CKPT] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+            "usage: dfm match SRC TGT [--model CKPT [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
             "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
             "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
             "                 [-v] --out MAP\n"
@@ -55,6 +56,9 @@ static void match_usage(FILE *f) {
             "--out MAP  output: one line per SRC vertex, the matched TGT vertex (0-based)\n"
             "--model CKPT  a checkpoint of dfm train (e.g. checkpoints/faust_r_unsupervised.safetensors);\n"
             "           the meshes need more vertices than its model.k_eig\n"
+            "--adapt N  with --model: fine-tune a copy of the network on this pair for N steps of the model's\n"
+            "           unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)\n"
+            "--adapt-lr LR  its constant learning rate (default: the checkpoint's optim.lr)\n"
             "--zoomout K0:K1  refine with ZoomOut from K0 to K1 eigenpairs. Axiomatic: K0 < K1 <= 300.\n"
             "           --model: K0 <= fmap.k, K1 <= model.k_eig, step 1 as in dfm eval; default the\n"
             "           checkpoint's eval.zoomout, 'none' for no ZoomOut\n"
@@ -136,6 +140,7 @@ typedef struct MatchArgs {
     const char *cache_dir;  // NULL: default
     bool no_cache;
     bool want_fmap;         // --fmap-out given
+    AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
     int verbose;
 } MatchArgs;
 
@@ -244,6 +249,7 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     if (a->zoom_none) k0 = k1 = 0;
     else if (a->k1 > 0) k0 = a->k0, k1 = a->k1;
     if (pipeline_zoomout_check(cfg, k0, k1, err)) return 2;
+    if (adapt_check(cfg, &a->adapt, err)) return 2;
     const char *paths[2] = {a->src, a->tgt};
     int n = a->one_file ? 1 : 2;
     if (dataset_from_files(&m->ds, paths, n, err)) return 1;
@@ -256,10 +262,15 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     for (int i = 0; i < n; i++)
         if (pipeline_shape_prepare(&m->sd[i], &m->ds, i, cfg, &m->prov, NULL, err)) return 1;
     double t2 = dfm_now_ms();
-    for (int i = 0; i < n; i++)
-        if (pipeline_model_features(&m->feat[i], &m->model, &m->sd[i], err)) return 1;
-    double t3 = dfm_now_ms();
     const ShapeData *x = &m->sd[0], *y = &m->sd[n - 1];
+    if (a->adapt.steps > 0) {
+        if (adapt_pair_features(&m->feat[0], &m->feat[1], NULL, NULL, &m->model, x, y, &a->adapt, err)) return 1;
+        n = 2;  // the adapted features of src and tgt (of one mesh twice: the two sides of the pair)
+    } else {
+        for (int i = 0; i < n; i++)
+            if (pipeline_model_features(&m->feat[i], &m->model, &m->sd[i], err)) return 1;
+    }
+    double t3 = dfm_now_ms();
     m->src = &x->shape->mesh;
     m->tgt = &y->shape->mesh;
     m->kc = k1 > 0 ? k1 : cfg->fmap.k;
@@ -388,6 +399,21 @@ int cmd_match(int argc, char **argv) {
                 return 2;
             }
             a.model = argv[++i];
+        } else if (!strcmp(s, "--adapt") || !strcmp(s, "--adapt-lr")) {
+            char *end = NULL;
+            errno = 0;
+            bool steps = !strcmp(s, "--adapt");
+            double v = has_val ? strtod(argv[i + 1], &end) : 0;
+            if (!has_val || *end || end == argv[i + 1] || errno ||
+                (steps ? !(v >= 0 && v <= 100000 && v == (int)v) : !(v > 0 && v < 1))) {
+                fprintf(stderr, "dfm match: %s needs %s (got '%s')\n", s,
+                        steps ? "a number of steps in [0, 100000]" : "a learning rate in (0, 1)",
+                        has_val ? argv[i + 1] : "");
+                return 2;
+            }
+            if (steps) a.adapt.steps = (int)v;
+            else a.adapt.lr = v;
+            i++;
         } else if (!strcmp(s, "--cache")) {
             if (!has_val || !*argv[i + 1]) {
                 fprintf(stderr, "dfm match: --cache needs a directory\n");
@@ -454,6 +480,10 @@ int cmd_match(int argc, char **argv) {
     }
     a.src = pos[0];
     a.tgt = pos[1];
+    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0)) {
+        fprintf(stderr, "dfm match: --adapt and --adapt-lr fine-tune a trained network: they go with --model CKPT\n");
+        return 2;
+    }
     if (a.model && a.axiomatic_opt) {
         fprintf(stderr, "dfm match: --k, --step, --samples, --orient, --method and --mwp-* are options of the axiomatic "
                         "method; with --model the map size is the model's fmap.k and ZoomOut grows by 1\n");

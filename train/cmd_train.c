@@ -123,24 +123,6 @@ static void config_stem(char *out, size_t n, const char *path) {
     if (dot && dot != out) *dot = '\0';
 }
 
-static AdamConfig adam_config_from(const DfmConfig *cfg, long total_steps) {
-    AdamConfig a = adam_default_config();
-    a.lr = cfg->optim.lr;
-    a.beta1 = cfg->optim.beta1;
-    a.beta2 = cfg->optim.beta2;
-    a.eps = cfg->optim.eps;
-    a.weight_decay = cfg->optim.weight_decay;
-    a.decoupled = cfg->optim.type == CFG_OPTIM_ADAMW;
-    a.schedule = cfg->optim.schedule == CFG_SCHED_STEP     ? LR_STEP
-                 : cfg->optim.schedule == CFG_SCHED_COSINE ? LR_COSINE
-                                                          : LR_CONSTANT;
-    a.step_size = cfg->optim.step_size;
-    a.gamma = cfg->optim.gamma;
-    a.total_steps = total_steps;
-    a.min_lr = cfg->optim.min_lr;
-    return a;
-}
-
 // The training pairs of one epoch: a function of the seed and the epoch only.
 static int epoch_pairs(const Dataset *ds, uint64_t seed, long epoch, int **pairs, int *n, DfmError *err) {
     Rng r;
@@ -280,7 +262,7 @@ int cmd_train(int argc, char **argv) {
     // The model, and the checkpoint to resume from (checked first: before any data is built).
     if (diffusion_net_init(&net, pipeline_net_config(&cfg), pipeline_input_channels(&cfg), cfg.train.seed, &err))
         goto done;
-    if (adam_init(&opt, &net.params, adam_config_from(&cfg, cfg.train.steps))) {
+    if (adam_init(&opt, &net.params, pipeline_adam_config(&cfg, cfg.train.steps))) {
         dfm_error_set(&err, "out of memory (optimiser)");
         goto done;
     }

@@ -205,7 +205,6 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
                         const ShapeData *y, StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err) {
     double t0 = dfm_now_ms();
     graph_reset(g);
-    g->training = true;
     double Rx[9], Ry[9];
     bool rot = cfg->train.augment && cfg->model.input == CFG_INPUT_XYZ;
     if (rot) {
@@ -290,6 +289,24 @@ int pipeline_pair_pointmap(int *p2p, double *c_yx, Graph *g, const ShapeData *x,
     }
     free(c);
     return rc;
+}
+
+AdamConfig pipeline_adam_config(const DfmConfig *cfg, long total_steps) {
+    AdamConfig a = adam_default_config();
+    a.lr = cfg->optim.lr;
+    a.beta1 = cfg->optim.beta1;
+    a.beta2 = cfg->optim.beta2;
+    a.eps = cfg->optim.eps;
+    a.weight_decay = cfg->optim.weight_decay;
+    a.decoupled = cfg->optim.type == CFG_OPTIM_ADAMW;
+    a.schedule = cfg->optim.schedule == CFG_SCHED_STEP     ? LR_STEP
+                 : cfg->optim.schedule == CFG_SCHED_COSINE ? LR_COSINE
+                                                          : LR_CONSTANT;
+    a.step_size = cfg->optim.step_size;
+    a.gamma = cfg->optim.gamma;
+    a.total_steps = total_steps;
+    a.min_lr = cfg->optim.min_lr;
+    return a;
 }
 
 int pipeline_zoomout_check(const DfmConfig *cfg, int k0, int k1, DfmError *err) {

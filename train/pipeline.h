@@ -91,7 +91,8 @@ typedef struct PipelineStep {
     double fwd_ms, bwd_ms;
 } PipelineStep;
 
-// One training step on the pair (x → y): random rotations (xyz input with
+// One training step on the pair (x → y), with dropout as g->training says (on after graph_init;
+// test-time adaptation turns it off): random rotations (xyz input with
 // train.augment), both shapes' forward, the FM layer (both directions for the
 // unsupervised loss or fmap.both_directions), the sum of the active LOSS_TERMS in table
 // order, backward, one Adam update, gradients zeroed. data_rng draws the rotations, then
@@ -110,6 +111,10 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
 // Returns 0 or -1 with err (naming the pair).
 int pipeline_pair_pointmap(int *p2p_xy, double *c_yx, Graph *g, const ShapeData *src, const ShapeData *tgt,
                            const real *A, const real *B, int P, const DfmConfig *cfg, int k0, int k1, DfmError *err);
+
+// Adam's settings from the config's optim block (type, lr, betas, eps, weight decay, schedule)
+// for a run of total_steps updates (the cosine schedule's length).
+AdamConfig pipeline_adam_config(const DfmConfig *cfg, long total_steps);
 
 // Checks a ZoomOut range k0:k1 against a model's config (k0 = k1 = 0: no ZoomOut): it must
 // start at or below fmap.k and end at or below model.k_eig. Returns 0 or -1 with err.

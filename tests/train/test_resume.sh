@@ -88,7 +88,8 @@ printf 'eval:\n  every: 3\n' >> "$T/vcfg.yaml"
 head -1 "$T/va/loss.csv" | grep -q ',seconds,val_error_x100$' || { echo "no validation column"; head -2 "$T/va/loss.csv"; exit 1; }
 # every 3 steps and the last: 7 for 20 steps, 4 for the sanitizer build's 12
 want_val=$(( STEPS / 3 + (STEPS % 3 != 0) ))
-[ "$(cut -d, -f12 "$T/va/loss.csv" | sed 1d | grep -c .)" -eq "$want_val" ] || { echo "not $want_val validations (every 3 of $STEPS and the last)"; exit 1; }
+vcol=$(head -1 "$T/va/loss.csv" | tr , '\n' | grep -n '^val_error_x100$' | cut -d: -f1)
+[ "$(cut -d, -f"$vcol" "$T/va/loss.csv" | sed 1d | grep -c .)" -eq "$want_val" ] || { echo "not $want_val validations (every 3 of $STEPS and the last)"; exit 1; }
 "$DFM" train "$T/vcfg.yaml" --set train.out_dir="$T/vb" > "$T/vb1.log" 2>&1 &
 pid=$!
 for _ in $(seq 1 3000); do
@@ -103,7 +104,8 @@ wait "$pid" 2>/dev/null || true
 echo "validating run killed and resumed at step $(sed -n 's/^resumed from .* at step \([0-9]*\)$/\1/p' "$T/vb2.log")"
 "$PY" "$SRC/tests/train/st_compare.py" "$T/va/final.safetensors" "$T/vb/final.safetensors"
 "$PY" "$SRC/tests/train/st_compare.py" "$T/va/best.safetensors" "$T/vb/best.safetensors"
-cmp <(cut -d, -f1-10,12 "$T/va/loss.csv") <(cut -d, -f1-10,12 "$T/vb/loss.csv") || { echo "validating loss logs differ"; exit 1; }
+keep="1-$((vcol - 2)),$vcol"  # all but the seconds column
+cmp <(cut -d, -f"$keep" "$T/va/loss.csv") <(cut -d, -f"$keep" "$T/vb/loss.csv") || { echo "validating loss logs differ"; exit 1; }
 sed -n '/^[^#]/p' "$T/vdata/train.txt" | head -3 > "$T/vdata/train3.txt"
 sed -e '/val_last/d' -e '/^eval:/,$d' "$T/vcfg.yaml" > "$T/ncfg.yaml"
 "$DFM" train "$T/ncfg.yaml" --set train.out_dir="$T/vn" --set data.train_list=train3.txt > "$T/vn.log" 2>&1 \
@@ -111,8 +113,8 @@ sed -e '/val_last/d' -e '/^eval:/,$d' "$T/vcfg.yaml" > "$T/ncfg.yaml"
 "$PY" "$SRC/tests/train/st_compare.py" "$T/va/final.safetensors" "$T/vn/final.safetensors" \
   || { echo "validation changed the training"; exit 1; }
 best_step=$("$PY" -c "import json,struct,sys; r=open(sys.argv[1],'rb').read(); n=struct.unpack('<Q',r[:8])[0]; print(json.loads(r[8:8+n])['__metadata__']['step'])" "$T/va/best.safetensors")
-logged=$(awk -F, -v s="$best_step" '$1 == s { printf "%.3f", $12 }' "$T/va/loss.csv")
-min=$(cut -d, -f12 "$T/va/loss.csv" | sed 1d | grep . | sort -g | head -1 | awk '{ printf "%.3f", $1 }')
+logged=$(awk -F, -v s="$best_step" -v c="$vcol" '$1 == s { printf "%.3f", $c }' "$T/va/loss.csv")
+min=$(cut -d, -f"$vcol" "$T/va/loss.csv" | sed 1d | grep . | sort -g | head -1 | awk '{ printf "%.3f", $1 }')
 [ "$logged" = "$min" ] || { echo "best.safetensors (step $best_step, $logged) is not the lowest validation error ($min)"; exit 1; }
 "$DFM" eval "$T/va/best.safetensors" --val --out "$T/veval" > "$T/veval.log" 2>&1 || { cat "$T/veval.log"; exit 1; }
 evald=$(sed -n 's/^mean geodesic error (x100): \([0-9.]*\) over.*/\1/p' "$T/veval.log")

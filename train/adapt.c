@@ -1,0 +1,84 @@
+#include "train/adapt.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+#include "core/hash.h"
+
+int adapt_check(const DfmConfig *cfg, const AdaptParams *p, DfmError *err) {
+    if (p->steps <= 0) return 0;
+    if (cfg->loss.type != CFG_LOSS_UNSUPERVISED)
+        return dfm_error_set(err, "test-time adaptation fine-tunes with the model's unsupervised loss, and this model "
+                                  "was trained with loss.type: supervised (it would need the test pair's ground "
+                                  "truth); use an unsupervised checkpoint or drop --adapt");
+    return 0;
+}
+
+static uint64_t pair_seed(const DfmConfig *cfg, const ShapeData *x, const ShapeData *y) {
+    uint64_t h = dfm_hash64(x->shape->name, strlen(x->shape->name), (uint64_t)cfg->train.seed);
+    return dfm_hash_combine(h, dfm_hash64(y->shape->name, strlen(y->shape->name), 0x5AD0A7ULL));
+}
+
+int adapt_pair_features(real **A_out, real **B_out, double *loss_first, double *loss_last, PipelineModel *m,
+                        const ShapeData *x, const ShapeData *y, const AdaptParams *p, DfmError *err) {
+    *A_out = *B_out = NULL;
+    const DfmConfig *cfg = &m->cfg;
+    if (adapt_check(cfg, p, err)) return -1;
+    ParamSet *ps = &m->net.params;
+    // The checkpoint's weights, restored at the end.
+    size_t total = params_count(ps), o = 0;
+    real *saved = malloc(sizeof(real) * (total ? total : 1));
+    if (!saved) return dfm_error_set(err, "pair %s -> %s: out of memory", x->shape->name, y->shape->name);
+    for (int i = 0; i < ps->n; i++) {
+        memcpy(saved + o, ps->items[i]->data, sizeof(real) * tensor_numel(ps->items[i]));
+        o += tensor_numel(ps->items[i]);
+    }
+    // The orientation term needs each shape's operators (fixed, from the shape alone).
+    ShapeData xa = *x, ya = *y;
+    double *ox = NULL, *oy = NULL;
+    bool supervised = false;
+    int rc = 0;
+    if (loss_term_active(LOSS_ORIENT, supervised, cfg->loss.weight)) {
+        rc = pipeline_orientation_operators(&ox, &xa, err);
+        if (!rc) rc = pipeline_orientation_operators(&oy, &ya, err);
+        xa.orient = ox, ya.orient = oy;
+        xa.n_orient = ya.n_orient = PIPELINE_N_ORIENT;
+    }
+    uint64_t seed = pair_seed(cfg, x, y);
+    Graph g;
+    graph_init(&g, 0, seed * 0x632BE59BD9B4E019ULL + 7);
+    g.training = false;  // no dropout: 3 test pairs, 10 steps: 2.850 without, 2.944 with (2.791 not adapted)
+    Rng data_rng;
+    rng_seed(&data_rng, seed * 0xD6E8FEB86659FD93ULL + 3);
+    AdamConfig ac = pipeline_adam_config(cfg, p->steps);
+    ac.schedule = LR_CONSTANT;
+    if (p->lr > 0) ac.lr = p->lr;
+    Adam opt;
+    bool opt_ok = !rc && adam_init(&opt, ps, ac) == 0;
+    if (!rc && !opt_ok) rc = dfm_error_set(err, "out of memory");
+    for (int s = 0; s < p->steps && !rc; s++) {
+        PipelineStep res;
+        rc = pipeline_train_step(&g, &m->net, &opt, cfg, &xa, &ya, NULL, &data_rng, &res, err);
+        if (!rc && s == 0 && loss_first) *loss_first = res.total;
+        if (!rc && loss_last) *loss_last = res.total;
+    }
+    if (!rc) rc = pipeline_model_features(A_out, m, x, err);
+    if (!rc) rc = pipeline_model_features(B_out, m, y, err);
+    if (opt_ok) adam_free(&opt);
+    graph_free(&g);
+    free(ox);
+    free(oy);
+    o = 0;
+    for (int i = 0; i < ps->n; i++) {
+        memcpy(ps->items[i]->data, saved + o, sizeof(real) * tensor_numel(ps->items[i]));
+        o += tensor_numel(ps->items[i]);
+    }
+    params_zero_grad(ps);
+    free(saved);
+    if (rc) {
+        free(*A_out);
+        free(*B_out);
+        *A_out = *B_out = NULL;
+    }
+    return rc;
+}
