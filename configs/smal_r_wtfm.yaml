@@ -5,7 +5,7 @@
 # (src/fmap/wtfm_layer.h), so what remains of the method here is the Sinkhorn alignment loss.
 # fmap.mu = 1e-3 instead of the paper's 0, as in configs/faust_r_wtfm.yaml (measured there).
 # Optimiser as the paper: Adam, lr 1e-3, constant. Train: train.txt minus its last 6 shapes (26
-# shapes, 650 ordered pairs; 1500 steps as configs/smal_r_unsupervised.yaml, 2.3 epochs);
+# shapes, 650 ordered pairs; 3000 steps, 4.6 epochs, best.safetensors chosen on validation);
 # validation: those 6 (15 pairs, every 250 steps); test: the 136 pairs of the 17 test shapes.
 # Paths are relative to the repository root.
 data:
@@ -47,7 +47,7 @@ optim:
   lr: 1.0e-3
   schedule: constant
 train:
-  steps: 1500
+  steps: 3000
   checkpoint_every: 250
   seed: 1
   log_every: 50

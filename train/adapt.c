@@ -19,9 +19,11 @@ static uint64_t pair_seed(const DfmConfig *cfg, const ShapeData *x, const ShapeD
     return dfm_hash_combine(h, dfm_hash64(y->shape->name, strlen(y->shape->name), 0x5AD0A7ULL));
 }
 
-int adapt_pair_features(real **A_out, real **B_out, double *loss_first, double *loss_last, PipelineModel *m,
+int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out, double *loss_first, double *loss_last, PipelineModel *m,
                         const ShapeData *x, const ShapeData *y, const AdaptParams *p, DfmError *err) {
     *A_out = *B_out = NULL;
+    if (Fx_out) *Fx_out = NULL;
+    if (Fy_out) *Fy_out = NULL;
     const DfmConfig *cfg = &m->cfg;
     if (adapt_check(cfg, p, err)) return -1;
     ParamSet *ps = &m->net.params;
@@ -62,8 +64,8 @@ int adapt_pair_features(real **A_out, real **B_out, double *loss_first, double *
         if (!rc && s == 0 && loss_first) *loss_first = res.total;
         if (!rc && loss_last) *loss_last = res.total;
     }
-    if (!rc) rc = pipeline_model_features(A_out, m, x, err);
-    if (!rc) rc = pipeline_model_features(B_out, m, y, err);
+    if (!rc) rc = pipeline_model_features(A_out, Fx_out, m, x, err);
+    if (!rc) rc = pipeline_model_features(B_out, Fy_out, m, y, err);
     if (opt_ok) adam_free(&opt);
     graph_free(&g);
     free(ox);
@@ -79,6 +81,10 @@ int adapt_pair_features(real **A_out, real **B_out, double *loss_first, double *
         free(*A_out);
         free(*B_out);
         *A_out = *B_out = NULL;
+        if (Fx_out) free(*Fx_out), *Fx_out = NULL;
+        if (Fy_out) free(*Fy_out), *Fy_out = NULL;
+    if (Fx_out) *Fx_out = NULL;
+    if (Fy_out) *Fy_out = NULL;
     }
     return rc;
 }

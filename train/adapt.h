@@ -26,9 +26,10 @@ int adapt_check(const DfmConfig *cfg, const AdaptParams *p, DfmError *err);
 // (evaluation mode), and restores the checkpoint's weights.
 // Inputs: m an open model; x, y prepared shapes (pipeline_shape_prepare with m->cfg).
 // Outputs: *A_out (fmap.k, out_features) of x, *B_out of y, malloc'd, row-major;
+//          *Fx_out (V_x, out_features), *Fy_out the features themselves when not NULL;
 //          *loss_first, *loss_last (may be NULL): the loss at the first and the last step.
 // Returns 0 or -1 with err naming the pair; the weights are restored on every path.
-int adapt_pair_features(real **A_out, real **B_out, double *loss_first, double *loss_last, PipelineModel *m,
+int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out, double *loss_first, double *loss_last, PipelineModel *m,
                         const ShapeData *x, const ShapeData *y, const AdaptParams *p, DfmError *err);
 
 #endif

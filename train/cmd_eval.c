@@ -40,7 +40,7 @@
 static void usage(FILE *f) {
     fprintf(f,
             "usage: dfm eval CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG]\n"
-            "                [--zoomout K0:K1] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
+            "                [--zoomout K0:K1] [--pointmap fmap|features] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
             "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n\n"
             "Evaluates a checkpoint on pairs of shapes: --pairs FILE lists 'src tgt' names one pair a line;\n"
             "--test (the default) takes all pairs i < j of the split's test list; --val the validation pairs of\n"
@@ -50,6 +50,9 @@ static void usage(FILE *f) {
             "to K1 eigenfunctions (default: the checkpoint's eval.zoomout). --out DIR writes the point maps\n"
             "(DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv and the PCK curve (pck.csv, pck.png);\n"
             "without --out only errors.csv and the PCK curve are written, into runs/eval/<checkpoint name>.\n"
+            "--pointmap fmap|features: the point map from the functional map (nearest neighbours in the\n"
+            "spectral embedding) or from the features (cosine nearest neighbours, as ULRSSM); with ZoomOut,\n"
+            "its starting map (default: the checkpoint's eval.pointmap, else fmap).\n"
             "--adapt N fine-tunes a copy of the network on each pair for N steps of the model's unsupervised\n"
             "loss before its map is taken (test-time adaptation; the weights are restored for the next pair);\n"
             "--adapt-lr LR sets its constant learning rate (default: the checkpoint's optim.lr).\n"
@@ -129,6 +132,7 @@ int cmd_eval(int argc, char **argv) {
     bool val = false;
     int n_render = 0;
     AdaptParams adapt = {0, 0};
+    int pointmap = -1;  // --pointmap; -1: the checkpoint's eval.pointmap
     VizPairImageOptions vopt = viz_pair_image_defaults();
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
@@ -148,6 +152,11 @@ int cmd_eval(int argc, char **argv) {
             zoom = argv[++i];
         } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
             out_dir_arg = argv[++i];
+        } else if (!strcmp(argv[i], "--pointmap") && i + 1 < argc) {
+            if ((pointmap = config_pointmap_parse(argv[++i])) < 0) {
+                fprintf(stderr, "dfm eval: --pointmap needs fmap or features (got '%s')\n", argv[i]);
+                return 2;
+            }
         } else if (!strcmp(argv[i], "--adapt") && i + 1 < argc) {
             char *end;
             long v = strtol(argv[++i], &end, 10);
@@ -203,7 +212,9 @@ int cmd_eval(int argc, char **argv) {
         pipeline_model_free(&model);
         return 1;
     }
+    if (pointmap >= 0) model.cfg.eval.pointmap = pointmap;
     const DfmConfig cfg = model.cfg;
+    const bool from_features = cfg.eval.pointmap == CFG_POINTMAP_FEATURES;
     // The config that defines the validation split (--val: the checkpoint's).
     DfmConfig vcfg = cfg;
     if (val_of && (config_defaults(&vcfg), config_load_file(&vcfg, val_of, &err))) {
@@ -255,6 +266,7 @@ int cmd_eval(int argc, char **argv) {
     ops_provider_init(&prov, &pctx, cfg.data.cache_dir);
     ShapeData *sd = NULL;
     real **feat_data = NULL;  // per shape: A (k, P), copied out of the graph
+    real **full_feat = NULL;  // per shape: F (V, P) with eval.pointmap: features
     int *pairs = NULL, n_pairs = 0;
     PairOut *po = NULL;
     FmapPairResult *res = NULL;
@@ -304,7 +316,8 @@ int cmd_eval(int argc, char **argv) {
     // Features of every shape once (evaluation mode: no dropout, nothing recorded).
     sd = calloc((size_t)ds.n, sizeof *sd);
     feat_data = calloc((size_t)ds.n, sizeof *feat_data);
-    if (!sd || !feat_data) {
+    full_feat = calloc((size_t)ds.n, sizeof *full_feat);
+    if (!sd || !feat_data || !full_feat) {
         free(used);
         dfm_error_set(&err, "out of memory");
         goto done;
@@ -316,7 +329,8 @@ int cmd_eval(int argc, char **argv) {
             free(used);
             goto done;
         }
-        if (adapt.steps == 0 && pipeline_model_features(&feat_data[i], &model, &sd[i], &err)) {
+        if (adapt.steps == 0 &&
+            pipeline_model_features(&feat_data[i], from_features ? &full_feat[i] : NULL, &model, &sd[i], &err)) {
             free(used);
             goto done;
         }
@@ -351,17 +365,21 @@ int cmd_eval(int argc, char **argv) {
             goto done;
         }
         real *fa = feat_data[po[q].src], *fb = feat_data[po[q].tgt], *aa = NULL, *ab = NULL;
+        real *ffa = full_feat[po[q].src], *ffb = full_feat[po[q].tgt], *afa = NULL, *afb = NULL;
         double l0 = NAN, l1 = NAN;  // the adaptation's first and last loss
         if (adapt.steps > 0) {
-            if (adapt_pair_features(&aa, &ab, &l0, &l1, &model, x, y, &adapt, &err)) {
+            if (adapt_pair_features(&aa, &ab, from_features ? &afa : NULL, from_features ? &afb : NULL, &l0, &l1,
+                                    &model, x, y, &adapt, &err)) {
                 free(p2p);
                 goto done;
             }
-            fa = aa, fb = ab;
+            fa = aa, fb = ab, ffa = afa, ffb = afb;
         }
-        int prc = pipeline_pair_pointmap(p2p, NULL, &model.g, x, y, fa, fb, P, &cfg, k0, k1, &err);
+        int prc = pipeline_pair_pointmap(p2p, NULL, &model.g, x, y, fa, fb, ffa, ffb, P, &cfg, k0, k1, &err);
         free(aa);
         free(ab);
+        free(afa);
+        free(afb);
         if (prc) {
             free(p2p);
             goto done;
@@ -485,7 +503,8 @@ int cmd_eval(int argc, char **argv) {
         FmapEvalSummary sum;
         fmap_eval_summarize(&sum, res, n_res);
         char title[128];
-        snprintf(title, sizeof title, "%s%s%s", ckpt, adapt.steps > 0 ? " + adaptation" : "", k1 ? " + ZoomOut" : "");
+        snprintf(title, sizeof title, "%s%s%s%s", ckpt, from_features ? ", map from features" : "",
+                 adapt.steps > 0 ? " + adaptation" : "", k1 ? " + ZoomOut" : "");
         printf("\n");
         fmap_eval_print_table(stdout, title, &sum, th, pck, PCK_POINTS);
         snprintf(path, sizeof path, "%s/errors.csv", stage.stage);
@@ -531,6 +550,9 @@ done:
     if (feat_data && ds_open)
         for (int i = 0; i < ds.n; i++) free(feat_data[i]);
     free(feat_data);
+    if (full_feat && ds_open)
+        for (int i = 0; i < ds.n; i++) free(full_feat[i]);
+    free(full_feat);
     free(sd);
     free(pairs);
     pipeline_model_free(&model);

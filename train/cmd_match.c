@@ -42,7 +42,8 @@
 
 static void match_usage(FILE *f) {
     fprintf(f,
-            "usage: dfm match SRC TGT [--model CKPT [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+            "usage: dfm match SRC TGT [--model CKPT [--pointmap fmap|features] [--adapt N [--adapt-lr LR]]]\n"
+            "                 [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
             "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
             "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
             "                 [-v] --out MAP\n"
@@ -56,6 +57,8 @@ static void match_usage(FILE *f) {
             "--out MAP  output: one line per SRC vertex, the matched TGT vertex (0-based)\n"
             "--model CKPT  a checkpoint of dfm train (e.g. checkpoints/faust_r_unsupervised.safetensors);\n"
             "           the meshes need more vertices than its model.k_eig\n"
+            "--pointmap fmap|features  with --model: the point map from the functional map or from the\n"
+            "           features (cosine nearest neighbours); default the checkpoint's eval.pointmap\n"
             "--adapt N  with --model: fine-tune a copy of the network on this pair for N steps of the model's\n"
             "           unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)\n"
             "--adapt-lr LR  its constant learning rate (default: the checkpoint's optim.lr)\n"
@@ -141,6 +144,7 @@ typedef struct MatchArgs {
     bool no_cache;
     bool want_fmap;         // --fmap-out given
     AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
+    int pointmap;           // --pointmap (with --model); -1: the checkpoint's eval.pointmap
     int verbose;
 } MatchArgs;
 
@@ -158,6 +162,7 @@ typedef struct Matched {
     OpsProvider prov;
     ShapeData sd[2];
     real *feat[2];
+    real *full[2];           // features F (V, P) with eval.pointmap: features
 } Matched;
 
 static void matched_free(Matched *m) {
@@ -167,6 +172,7 @@ static void matched_free(Matched *m) {
         fmap_axiomatic_shape_free(&m->ax[i]);
         if (m->sd[i].shape) pipeline_shape_release(&m->sd[i], &m->prov);
         free(m->feat[i]);
+        free(m->full[i]);
     }
     if (m->ds_open) dataset_free(&m->ds, &m->prov);
     pipeline_model_free(&m->model);
@@ -244,7 +250,9 @@ static int run_axiomatic(Matched *m, const MatchArgs *a, DfmError *err) {
 static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     double t0 = dfm_now_ms();
     if (pipeline_model_open(&m->model, a->model, err)) return 1;
+    if (a->pointmap >= 0) m->model.cfg.eval.pointmap = a->pointmap;
     const DfmConfig *cfg = &m->model.cfg;
+    const bool from_features = cfg->eval.pointmap == CFG_POINTMAP_FEATURES;
     int k0 = cfg->eval.zoomout_k0, k1 = cfg->eval.zoomout_k1;
     if (a->zoom_none) k0 = k1 = 0;
     else if (a->k1 > 0) k0 = a->k0, k1 = a->k1;
@@ -264,11 +272,14 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     double t2 = dfm_now_ms();
     const ShapeData *x = &m->sd[0], *y = &m->sd[n - 1];
     if (a->adapt.steps > 0) {
-        if (adapt_pair_features(&m->feat[0], &m->feat[1], NULL, NULL, &m->model, x, y, &a->adapt, err)) return 1;
+        if (adapt_pair_features(&m->feat[0], &m->feat[1], from_features ? &m->full[0] : NULL,
+                                from_features ? &m->full[1] : NULL, NULL, NULL, &m->model, x, y, &a->adapt, err))
+            return 1;
         n = 2;  // the adapted features of src and tgt (of one mesh twice: the two sides of the pair)
     } else {
         for (int i = 0; i < n; i++)
-            if (pipeline_model_features(&m->feat[i], &m->model, &m->sd[i], err)) return 1;
+            if (pipeline_model_features(&m->feat[i], from_features ? &m->full[i] : NULL, &m->model, &m->sd[i], err))
+                return 1;
     }
     double t3 = dfm_now_ms();
     m->src = &x->shape->mesh;
@@ -278,7 +289,8 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     m->map = malloc(sizeof(int) * (size_t)m->src->nv);
     m->c = malloc(sizeof(double) * (size_t)m->kc * (size_t)m->kc);
     if (!m->map || !m->c) return dfm_error_set(err, "out of memory"), 1;
-    if (pipeline_pair_pointmap(m->map, m->c, &m->model.g, x, y, m->feat[0], m->feat[n - 1], cfg->model.out_features,
+    if (pipeline_pair_pointmap(m->map, m->c, &m->model.g, x, y, m->feat[0], m->feat[n - 1], m->full[0], m->full[n - 1],
+                               cfg->model.out_features,
                                cfg, k0, k1, err))
         return 1;
     if (a->verbose)
@@ -312,7 +324,7 @@ static int check_gt(const Matched *m, const char *gt_src, const char *gt_tgt, Df
 int cmd_match(int argc, char **argv) {
     const char *pos[2] = {NULL, NULL};
     int npos = 0;
-    MatchArgs a = {.k = -1, .k0 = -1, .k1 = -1, .step = 5, .w_orient = fmap_axiomatic_defaults().w_orient,
+    MatchArgs a = {.pointmap = -1, .k = -1, .k0 = -1, .k1 = -1, .step = 5, .w_orient = fmap_axiomatic_defaults().w_orient,
                    .mwp_params = fmap_mwp_defaults()};
     const char *out = NULL, *gt_src = NULL, *gt_tgt = NULL, *render = NULL, *fmap_out = NULL;
     VizPairImageOptions vopt = viz_pair_image_defaults();
@@ -399,6 +411,12 @@ int cmd_match(int argc, char **argv) {
                 return 2;
             }
             a.model = argv[++i];
+        } else if (!strcmp(s, "--pointmap")) {
+            if (!has_val || (a.pointmap = config_pointmap_parse(argv[i + 1])) < 0) {
+                fprintf(stderr, "dfm match: --pointmap needs fmap or features (got '%s')\n", has_val ? argv[i + 1] : "");
+                return 2;
+            }
+            i++;
         } else if (!strcmp(s, "--adapt") || !strcmp(s, "--adapt-lr")) {
             char *end = NULL;
             errno = 0;
@@ -480,8 +498,9 @@ int cmd_match(int argc, char **argv) {
     }
     a.src = pos[0];
     a.tgt = pos[1];
-    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0)) {
-        fprintf(stderr, "dfm match: --adapt and --adapt-lr fine-tune a trained network: they go with --model CKPT\n");
+    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.pointmap >= 0)) {
+        fprintf(stderr, "dfm match: --adapt, --adapt-lr and --pointmap are options of a trained network: they go with "
+                        "--model CKPT\n");
         return 2;
     }
     if (a.model && a.axiomatic_opt) {

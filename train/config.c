@@ -40,6 +40,7 @@ static const char *const INPUT_NAMES[] = {"xyz", "hks", "wks"};
 static const char *const MASK_NAMES[] = {"laplacian", "resolvent"};
 static const char *const LOSS_NAMES[] = {"unsupervised", "supervised"};
 static const char *const LAYER_NAMES[] = {"geomfmaps", "wtfm"};
+static const char *const POINTMAP_NAMES[] = {"fmap", "features"};
 static const char *const WTFM_SOLVE_NAMES[] = {"paper", "lstsq"};
 static const char *const OPTIM_NAMES[] = {"adam", "adamw"};
 static const char *const SCHED_NAMES[] = {"constant", "step", "cosine"};
@@ -58,6 +59,9 @@ static const char *const AXIS_NAMES[] = {"any", "x", "y", "z"};
 // config that does not use them prints (and is stored in checkpoints) as before.
 #define QUIET_NUM(sec, key_, kind_, member, lo, hi) \
     {.section = sec, .key = key_, .kind = kind_, .offset = OFF(member), .min = lo, .max = hi, .quiet_default = true}
+#define QUIET_ENUM(sec, key_, member, names_) \
+    {.section = sec, .key = key_, .kind = K_ENUM, .offset = OFF(member), .names = names_, \
+     .n_names = (int)(sizeof names_ / sizeof names_[0]), .quiet_default = true}
 #define QUIET_STR(sec, key_, member) {.section = sec, .key = key_, .kind = K_STR, .offset = OFF(member), .quiet_default = true}
 
 // Every key but the loss terms' weights, which come from LOSS_TERMS (field_table).
@@ -110,6 +114,7 @@ static const Field BASE_FIELDS[] = {
     BOOLF("train", "augment", train.augment),
     ENUM("train", "augment_axis", train.augment_axis, AXIS_NAMES),
     NUM("eval", "zoomout", K_KRANGE, eval.zoomout_k0, 2, 1024),
+    QUIET_ENUM("eval", "pointmap", eval.pointmap, POINTMAP_NAMES),
     QUIET_NUM("eval", "every", K_INT, eval.every, 0, 1e9),
     QUIET_NUM("eval", "val_pairs", K_INT, eval.val_pairs, 0, 1e9),
 };
@@ -155,6 +160,12 @@ bool config_key_at(int i, const char **section, const char **key, const char **t
 
 const char *config_input_name(int v) { return (v >= 0 && v < 3) ? INPUT_NAMES[v] : "?"; }
 const char *config_mask_name(int v) { return (v >= 0 && v < 2) ? MASK_NAMES[v] : "?"; }
+const char *config_pointmap_name(int v) { return (v >= 0 && v < 2) ? POINTMAP_NAMES[v] : "?"; }
+int config_pointmap_parse(const char *s) {
+    for (int v = 0; v < 2; v++)
+        if (!strcmp(s, POINTMAP_NAMES[v])) return v;
+    return -1;
+}
 const char *config_layer_name(int v) { return (v >= 0 && v < 2) ? LAYER_NAMES[v] : "?"; }
 const char *config_loss_name(int v) { return (v >= 0 && v < 2) ? LOSS_NAMES[v] : "?"; }
 

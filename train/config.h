@@ -37,6 +37,9 @@
 typedef enum CfgInput { CFG_INPUT_XYZ, CFG_INPUT_HKS, CFG_INPUT_WKS } CfgInput;
 typedef enum CfgMask { CFG_MASK_LAPLACIAN, CFG_MASK_RESOLVENT } CfgMask;
 typedef enum CfgLayer { CFG_LAYER_GEOMFMAPS, CFG_LAYER_WTFM } CfgLayer;
+// Where the point map of a pair comes from: the functional map (nearest neighbours in the
+// spectral embedding, pointmap.h) or the features themselves (cosine nearest neighbours).
+typedef enum CfgPointmap { CFG_POINTMAP_FMAP, CFG_POINTMAP_FEATURES } CfgPointmap;
 typedef enum CfgWtfmSolve { CFG_WTFM_SOLVE_PAPER, CFG_WTFM_SOLVE_LSTSQ } CfgWtfmSolve;
 typedef enum CfgAxis { CFG_AXIS_ANY, CFG_AXIS_X, CFG_AXIS_Y, CFG_AXIS_Z } CfgAxis;
 typedef enum CfgLoss { CFG_LOSS_UNSUPERVISED, CFG_LOSS_SUPERVISED } CfgLoss;
@@ -104,6 +107,7 @@ typedef struct DfmConfig {
     } train;
     struct {
         int zoomout_k0, zoomout_k1;  // 0, 0 = no ZoomOut
+        int pointmap;    // CfgPointmap: fmap (default) or features; with ZoomOut, its starting map
         int every;       // dfm train: steps between validations (mean geodesic error on the validation
                          // pairs; also at the last step); 0 = none
         int val_pairs;   // validation pairs: all i < j of the validation shapes (0), or this many of
@@ -137,6 +141,9 @@ bool config_key_at(int i, const char **section, const char **key, const char **t
 // Name tables, for printing.
 const char *config_input_name(int v);
 const char *config_mask_name(int v);
+// eval.pointmap's names ("fmap", "features"); parse returns -1 for another string.
+const char *config_pointmap_name(int v);
+int config_pointmap_parse(const char *s);
 const char *config_layer_name(int v);
 const char *config_loss_name(int v);
 

@@ -8,6 +8,7 @@
 
 #include "core/timer.h"
 #include "fmap/axiomatic.h"
+#include "fmap/nn_search.h"
 #include "geom/descriptors.h"
 #include "nn/input_features.h"
 #include "train/checkpoint.h"
@@ -250,9 +251,36 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
 }
 
 
+// From the features: the point map, then (for ZoomOut or the caller's C) its functional map.
+static int pair_pointmap_from_features(int *p2p, double *c_yx, const ShapeData *x, const ShapeData *y,
+                                       const real *Fx, const real *Fy, int P, const DfmConfig *cfg, int k0, int k1,
+                                       DfmError *err) {
+    if (!Fx || !Fy) return dfm_error_set(err, "eval.pointmap: features needs the features of both shapes");
+    const Shape *sx = x->shape, *sy = y->shape;
+    if (pipeline_pointmap_from_features(p2p, Fx, sx->mesh.nv, Fy, sy->mesh.nv, P, err))
+        return dfm_error_set(err, "pair %s -> %s: %s", sx->name, sy->name, err->msg);
+    int kc = k1 > 0 ? k0 : cfg->fmap.k;
+    if (k1 <= 0 && !c_yx) return 0;
+    FmapBasis bx = pipeline_basis(x), by = pipeline_basis(y);
+    double *c = malloc(sizeof(double) * (size_t)kc * (size_t)kc);
+    if (!c) return dfm_error_set(err, "out of memory");
+    // C_tgt→src of the map src → tgt (pointmap.h: fmap_C_from_pointmap(C_xy, p2p_yx, ...)).
+    int rc = fmap_C_from_pointmap(c, p2p, kc, kc, &by, &bx, err);
+    if (!rc && k1 > 0) {
+        ZoomOutParams zp = {.k_init = k0, .k_final = k1, .step = 1, .n_samples = 0};
+        rc = fmap_zoomout(c_yx, p2p, c, &by, &bx, &zp, err);
+    } else if (!rc) {
+        memcpy(c_yx, c, sizeof(double) * (size_t)kc * (size_t)kc);
+    }
+    free(c);
+    return rc;
+}
+
 int pipeline_pair_pointmap(int *p2p, double *c_yx, Graph *g, const ShapeData *x, const ShapeData *y,
-                           const real *A_data, const real *B_data, int P, const DfmConfig *cfg, int k0, int k1,
-                           DfmError *err) {
+                           const real *A_data, const real *B_data, const real *Fx, const real *Fy, int P,
+                           const DfmConfig *cfg, int k0, int k1, DfmError *err) {
+    if (cfg->eval.pointmap == CFG_POINTMAP_FEATURES)
+        return pair_pointmap_from_features(p2p, c_yx, x, y, Fx, Fy, P, cfg, k0, k1, err);
     int k = cfg->fmap.k;
     graph_reset(g);
     bool rec = g->record;
@@ -348,15 +376,48 @@ void pipeline_model_free(PipelineModel *m) {
     memset(m, 0, sizeof *m);
 }
 
-int pipeline_model_features(real **A_out, PipelineModel *m, const ShapeData *sd, DfmError *err) {
+int pipeline_model_features(real **A_out, real **F_out, PipelineModel *m, const ShapeData *sd, DfmError *err) {
     *A_out = NULL;
+    if (F_out) *F_out = NULL;
     size_t n = (size_t)m->cfg.fmap.k * (size_t)m->cfg.model.out_features;
+    size_t nf = (size_t)sd->shape->mesh.nv * (size_t)m->cfg.model.out_features;
     graph_reset(&m->g);
-    Tensor *a = pipeline_forward(&m->g, &m->net, sd, NULL, NULL);
+    Tensor *f = NULL;
+    Tensor *a = pipeline_forward(&m->g, &m->net, sd, NULL, &f);
     if (!a) return dfm_error_set(err, "shape %s: %s", sd->shape->name, m->g.err.msg);
-    real *A = malloc(sizeof(real) * n);
-    if (!A) return dfm_error_set(err, "shape %s: out of memory", sd->shape->name);
+    real *A = malloc(sizeof(real) * n), *F = F_out ? malloc(sizeof(real) * nf) : NULL;
+    if (!A || (F_out && !F)) {
+        free(A);
+        free(F);
+        return dfm_error_set(err, "shape %s: out of memory", sd->shape->name);
+    }
     memcpy(A, a->data, sizeof(real) * n);
+    if (F_out) memcpy(F, f->data, sizeof(real) * nf);
     *A_out = A;
+    if (F_out) *F_out = F;
     return 0;
+}
+
+int pipeline_pointmap_from_features(int *p2p, const real *Fx, int nx, const real *Fy, int ny, int P, DfmError *err) {
+    double *x = malloc(sizeof(double) * (size_t)nx * (size_t)P), *y = malloc(sizeof(double) * (size_t)ny * (size_t)P);
+    if (!x || !y) {
+        free(x);
+        free(y);
+        return dfm_error_set(err, "out of memory");
+    }
+    // Unit rows: the nearest neighbour is then the most cosine-similar feature.
+    const real *src[2] = {Fx, Fy};
+    double *dst[2] = {x, y};
+    int n[2] = {nx, ny};
+    for (int s = 0; s < 2; s++)
+        for (int v = 0; v < n[s]; v++) {
+            double nn = 0;
+            for (int c = 0; c < P; c++) nn += (double)src[s][(size_t)v * P + c] * src[s][(size_t)v * P + c];
+            double inv = nn > 0 ? 1 / sqrt(nn) : 0;
+            for (int c = 0; c < P; c++) dst[s][(size_t)v * P + c] = src[s][(size_t)v * P + c] * inv;
+        }
+    int rc = fmap_nn_search(p2p, NULL, x, nx, P, y, ny, P, P, err);
+    free(x);
+    free(y);
+    return rc;
 }

@@ -102,15 +102,20 @@ typedef struct PipelineStep {
 int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig *cfg, const ShapeData *x,
                         const ShapeData *y, StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err);
 
-// The point map src → tgt of a pair from the spectral descriptors A (of src) and B (of
-// tgt), both (k, P) row-major: the FM layer gives C_tgt→src (k, k), the point map sends
-// each src vertex to the tgt vertex whose row of Φ_tgt C_tgt→srcᵀ is nearest to its row
-// of Φ_src (pointmap.h); with k1 > 0, ZoomOut from the top-left k0 block up to k1.
+// The point map src → tgt of a pair. With eval.pointmap: fmap (the default), from the
+// spectral descriptors A (of src) and B (of tgt), both (k, P) row-major: the FM layer gives
+// C_tgt→src (k, k), the point map sends each src vertex to the tgt vertex whose row of
+// Φ_tgt C_tgt→srcᵀ is nearest to its row of Φ_src (pointmap.h); with k1 > 0, ZoomOut from the
+// top-left k0 block up to k1. With eval.pointmap: features, from the features Fx (V_src, P) and
+// Fy (V_tgt, P) (pipeline_pointmap_from_features); ZoomOut then starts from the k0 × k0
+// functional map of that point map.
+// Inputs: Fx, Fy may be NULL with eval.pointmap: fmap.
 // Outputs: p2p_xy (V_src) vertex ids of tgt; c_yx (kc, kc) row-major, the final C_tgt→src
 //          (kc = k1 with ZoomOut, else fmap.k), caller-allocated, or NULL.
 // Returns 0 or -1 with err (naming the pair).
 int pipeline_pair_pointmap(int *p2p_xy, double *c_yx, Graph *g, const ShapeData *src, const ShapeData *tgt,
-                           const real *A, const real *B, int P, const DfmConfig *cfg, int k0, int k1, DfmError *err);
+                           const real *A, const real *B, const real *Fx, const real *Fy, int P,
+                           const DfmConfig *cfg, int k0, int k1, DfmError *err);
 
 // Adam's settings from the config's optim block (type, lr, betas, eps, weight decay, schedule)
 // for a run of total_steps updates (the cosine schedule's length).
@@ -137,8 +142,15 @@ typedef struct PipelineModel {
 int pipeline_model_open(PipelineModel *m, const char *ckpt, DfmError *err);
 void pipeline_model_free(PipelineModel *m);
 
-// The spectral descriptors A = Φ_kᵀ M F (fmap.k, model.out_features) of a prepared shape.
-// Outputs: *A_out malloc'd, row-major. Returns 0 or -1 with err naming the shape.
-int pipeline_model_features(real **A_out, PipelineModel *m, const ShapeData *sd, DfmError *err);
+// The spectral descriptors A = Φ_kᵀ M F (fmap.k, model.out_features) of a prepared shape and,
+// when F_out is not NULL, the features F (V, model.out_features) themselves.
+// Outputs: *A_out (and *F_out) malloc'd, row-major. Returns 0 or -1 with err naming the shape.
+int pipeline_model_features(real **A_out, real **F_out, PipelineModel *m, const ShapeData *sd, DfmError *err);
+
+// The point map x → y from the features alone (as ULRSSM's inference, Cao et al. 2023): each
+// vertex of x to the vertex of y with the most cosine-similar feature (exact nearest neighbour of
+// the unit rows, nn_search.h; ties: smallest index).
+// Inputs: Fx (nx, P), Fy (ny, P) row-major. Outputs: p2p (nx) vertices of y. Returns 0 or -1 with err.
+int pipeline_pointmap_from_features(int *p2p, const real *Fx, int nx, const real *Fy, int ny, int P, DfmError *err);
 
 #endif

@@ -11,10 +11,12 @@ void validation_free(Validation *v, const OpsProvider *prov) {
             if (v->sd[i].shape) pipeline_shape_release(&v->sd[i], prov);
         for (int i = 0; v->tab && i < v->ds->n; i++) fmap_geo_table_free(&v->tab[i]);
         for (int i = 0; v->feat && i < v->ds->n; i++) free(v->feat[i]);
+        for (int i = 0; v->full && i < v->ds->n; i++) free(v->full[i]);
     }
     free(v->sd);
     free(v->tab);
     free(v->feat);
+    free(v->full);
     free(v->res);
     free(v->pairs);
     free(v->shapes);
@@ -32,10 +34,11 @@ int validation_init(Validation *v, Dataset *ds, const DfmConfig *cfg, const OpsP
     v->sd = calloc((size_t)ds->n, sizeof *v->sd);
     v->tab = calloc((size_t)ds->n, sizeof *v->tab);
     v->feat = calloc((size_t)ds->n, sizeof *v->feat);
+    v->full = calloc((size_t)ds->n, sizeof *v->full);
     v->res = calloc((size_t)v->n_pairs, sizeof *v->res);
     char *used = calloc((size_t)ds->n, 1);
     int rc = 0;
-    if (!v->shapes || !v->sd || !v->tab || !v->feat || !v->res || !used)
+    if (!v->shapes || !v->sd || !v->tab || !v->feat || !v->full || !v->res || !used)
         rc = dfm_error_set(err, "validation: out of memory");
     for (int q = 0; q < 2 * v->n_pairs && !rc; q++)
         if (!used[v->pairs[q]]) used[v->pairs[q]] = 1, v->shapes[v->n_shapes++] = v->pairs[q];
@@ -85,7 +88,8 @@ int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100
     for (int t = 0; t < v->n_shapes && !rc; t++) {
         int i = v->shapes[t];
         graph_reset(g);
-        Tensor *a = pipeline_forward(g, net, &v->sd[i], NULL, NULL);
+        Tensor *f = NULL;
+        Tensor *a = pipeline_forward(g, net, &v->sd[i], NULL, &f);
         if (!a) {
             rc = dfm_error_set(err, "validation shape %s: %s", ds->shapes[i].name, g->err.msg);
             break;
@@ -95,6 +99,14 @@ int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100
             break;
         }
         memcpy(v->feat[i], a->data, sizeof(real) * (size_t)k * (size_t)P);
+        if (cfg->eval.pointmap == CFG_POINTMAP_FEATURES) {
+            size_t nf = (size_t)v->sd[i].shape->mesh.nv * (size_t)P;
+            if (!v->full[i] && !(v->full[i] = malloc(sizeof(real) * nf))) {
+                rc = dfm_error_set(err, "validation: out of memory");
+                break;
+            }
+            memcpy(v->full[i], f->data, sizeof(real) * nf);
+        }
     }
     for (int q = 0; q < v->n_pairs && !rc; q++) {
         int ix = v->pairs[2 * q], iy = v->pairs[2 * q + 1];
@@ -110,7 +122,8 @@ int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100
         snprintf(r->src, sizeof r->src, "%.63s", sx->name);
         snprintf(r->tgt, sizeof r->tgt, "%.63s", sy->name);
         int n = sx->n_gt < sy->n_gt ? sx->n_gt : sy->n_gt;
-        rc = pipeline_pair_pointmap(p2p, NULL, g, x, y, v->feat[ix], v->feat[iy], P, cfg, 0, 0, err);
+        rc = pipeline_pair_pointmap(p2p, NULL, g, x, y, v->feat[ix], v->feat[iy], v->full[ix], v->full[iy], P, cfg,
+                                    0, 0, err);
         if (!rc) rc = fmap_eval_pair(NULL, &r->err_x100, p2p, sx->mesh.nv, sx->gt, sy->gt, n, &v->tab[iy], err);
         free(p2p);
     }

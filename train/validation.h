@@ -30,6 +30,7 @@ typedef struct Validation {
     ShapeData *sd;       // (ds->n) prepared, for the shapes in `shapes`
     FmapGeoTable *tab;   // (ds->n) for the target shapes
     real **feat;         // (ds->n) spectral descriptors A (k, P) of the last run
+    real **full;         // (ds->n) features F (V, P) of the last run (eval.pointmap: features)
     FmapPairResult *res; // (n_pairs) the last run's pair errors
     double table_mb;     // memory of the geodesic tables
 } Validation;

@@ -103,20 +103,41 @@ static void test_directions(void **state) {
     double e_net, e_zoom, e_swapped, e_wtfm;
     int n = x.shape->n_gt;
     cfg.fmap.layer = CFG_LAYER_WTFM;  // (μ = 1e-3: P = 12 < k = 20)
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_wtfm, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
     cfg.fmap.layer = CFG_LAYER_GEOMFMAPS;
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_net, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, P, &cfg, 20, 40, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 20, 40, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_zoom, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
     // Descriptors that do not agree: tgt's descriptors replaced by a mirrored template.
     for (int v = 0; v < my.nv; v++) uy[3 * v] = -uy[3 * v];
     real *Bm = spectral_descr(&y, uy);
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, Bm, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, Bm, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
     assert_int_equal(fmap_eval_pair(NULL, &e_swapped, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    print_message("error x100: consistent descriptors %.2f, + ZoomOut %.2f, mirrored descriptors %.2f, WTFM layer %.2f\n",
-                  e_net, e_zoom, e_swapped, e_wtfm);
+    // eval.pointmap: features, with the template parameters as the features (V, 3): the cosine
+    // nearest neighbours of the unit rows (nearly the true map), then ZoomOut from its C.
+    double e_feat, e_feat_zoom;
+    real *Fx = malloc(sizeof(real) * 3 * (size_t)mx.nv), *Fy = malloc(sizeof(real) * 3 * (size_t)my.nv);
+    for (int v = 0; v < 3 * mx.nv; v++) Fx[v] = (real)ux[v];
+    for (int v = 0; v < 3 * my.nv; v++) Fy[v] = (real)(v % 3 == 0 ? -uy[v] : uy[v]);  // uy without the mirroring
+    cfg.eval.pointmap = CFG_POINTMAP_FEATURES;
+    assert_int_equal(pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, 3, &cfg, 0, 0, &err), -1);
+    assert_non_null(strstr(err.msg, "features"));
+    err = (DfmError){0};
+    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, Fx, Fy, 3, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_feat, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    double *cz = malloc(sizeof(double) * 40 * 40);
+    if (pipeline_pair_pointmap(p2p, cz, &g, &x, &y, A, B, Fx, Fy, 3, &cfg, 20, 40, &err)) fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_feat_zoom, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    cfg.eval.pointmap = CFG_POINTMAP_FMAP;
+    free(cz);
+    free(Fx);
+    free(Fy);
+    print_message("error x100: consistent descriptors %.2f, + ZoomOut %.2f, mirrored descriptors %.2f, WTFM layer %.2f, "
+                  "map from features %.2f, + ZoomOut %.2f\n", e_net, e_zoom, e_swapped, e_wtfm, e_feat, e_feat_zoom);
+    assert_true(e_feat < e_net);
+    assert_true(e_feat_zoom < 6);
     assert_true(e_net < 6);
     assert_true(e_wtfm < 6);
     assert_true(e_zoom < 6);
