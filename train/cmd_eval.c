@@ -22,7 +22,9 @@
 #include "core/timer.h"
 #include "fmap/eval.h"
 #include "fmap/zoomout.h"
+#include "fmap/zoomout_range.h"
 #include "geom/mesh_io.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/adapt.h"
 #include "train/config.h"
@@ -36,28 +38,6 @@
 #include "viz/pair_image.h"
 
 #define PCK_POINTS 101
-
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm eval CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG]\n"
-            "                [--zoomout K0:K1] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
-            "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n\n"
-            "Evaluates a checkpoint on pairs of shapes: --pairs FILE lists 'src tgt' names one pair a line;\n"
-            "--test (the default) takes all pairs i < j of the split's test list; --val the validation pairs of\n"
-            "the checkpoint's config (data.val_last or data.val_list, eval.val_pairs), the pairs dfm train\n"
-            "validated on; --val-of CONFIG.yaml the validation pairs of another config. --data defaults to the\n"
-            "dataset the checkpoint was trained on. --zoomout K0:K1 refines each map with ZoomOut from K0\n"
-            "to K1 eigenfunctions (default: the checkpoint's eval.zoomout). --out DIR writes the point maps\n"
-            "(DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv and the PCK curve (pck.csv, pck.png);\n"
-            "without --out only errors.csv and the PCK curve are written, into runs/eval/<checkpoint name>.\n"
-            "--adapt N fine-tunes a copy of the network on each pair for N steps of the model's unsupervised\n"
-            "loss before its map is taken (test-time adaptation; the weights are restored for the next pair);\n"
-            "--adapt-lr LR sets its constant learning rate (default: the checkpoint's optim.lr).\n"
-            "--render N also draws the first N pairs (in the order of --pairs, the test or the validation list) as\n"
-            "DIR/<src>__<tgt>.png: source and target from the front and the back, the target coloured\n"
-            "through the map by the source's colours (its normalised coordinates as RGB):\n"
-            VIZ_RENDER_OPTIONS_HELP);
-}
 
 // The mesh in its original coordinates (undoing the unit-area normalisation).
 static int original_mesh(Mesh *out, const Shape *s) {
@@ -95,17 +75,6 @@ static int write_pair_outputs(const char *dir, const Shape *src, const Shape *tg
     return rc;
 }
 
-static int parse_krange(const char *s, int *k0, int *k1) {
-    char *end;
-    long a = strtol(s, &end, 10);
-    if (*end != ':') return -1;
-    long b = strtol(end + 1, &end, 10);
-    if (*end || a < 1 || b < a || b > 4096) return -1;
-    *k0 = (int)a;
-    *k1 = (int)b;
-    return 0;
-}
-
 typedef struct PairOut {
     int src, tgt;
     int order;        // position in the pairs list
@@ -124,78 +93,94 @@ static int cmp_by_tgt(const void *a, const void *b) {
     return x->order - y->order;
 }
 
+// Which pairs: --test, --val and --val-of CONFIG; the last one given counts.
+typedef struct PairsChoice {
+    const char *pairs_file, *val_of;
+    bool val;
+} PairsChoice;
+
+static int choose_pairs(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    PairsChoice *p = o->target;
+    p->pairs_file = !strcmp(o->name, "pairs") ? value : NULL;
+    p->val_of = !strcmp(o->name, "val-of") ? value : NULL;
+    p->val = !strcmp(o->name, "val") || p->val_of;
+    return value && !*value ? -1 : 0;
+}
+
+static int render_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    char name[64];
+    snprintf(name, sizeof name, "--%s", o->name);
+    return viz_parse_render_option(o->target, name, value) < 0 ? -1 : 0;
+}
+
 int cmd_eval(int argc, char **argv) {
-    const char *ckpt = NULL, *data = NULL, *pairs_file = NULL, *out_dir_arg = NULL, *zoom = NULL, *val_of = NULL;
-    bool val = false;
+    const char *data = NULL, *out_dir_arg = NULL;
+    PairsChoice pc = {0};
+    CliKRange zr = {0};
     int n_render = 0;
     AdaptParams adapt = {0, 0};
     VizPairImageOptions vopt = viz_pair_image_defaults();
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--data") && i + 1 < argc) {
-            data = argv[++i];
-        } else if (!strcmp(argv[i], "--pairs") && i + 1 < argc) {
-            pairs_file = argv[++i];
-        } else if (!strcmp(argv[i], "--test")) {
-            pairs_file = NULL, val = false, val_of = NULL;
-        } else if (!strcmp(argv[i], "--val")) {
-            val = true, pairs_file = NULL, val_of = NULL;
-        } else if (!strcmp(argv[i], "--val-of") && i + 1 < argc) {
-            val_of = argv[++i], val = true, pairs_file = NULL;
-        } else if (!strcmp(argv[i], "--zoomout") && i + 1 < argc) {
-            zoom = argv[++i];
-        } else if (!strcmp(argv[i], "--out") && i + 1 < argc) {
-            out_dir_arg = argv[++i];
-        } else if (!strcmp(argv[i], "--adapt") && i + 1 < argc) {
-            char *end;
-            long v = strtol(argv[++i], &end, 10);
-            if (*end || end == argv[i] || v < 0 || v > 100000) {
-                fprintf(stderr, "dfm eval: --adapt needs a number of steps in [0, 100000] (got '%s')\n", argv[i]);
-                return 2;
-            }
-            adapt.steps = (int)v;
-        } else if (!strcmp(argv[i], "--adapt-lr") && i + 1 < argc) {
-            char *end;
-            errno = 0;
-            double v = strtod(argv[++i], &end);
-            if (*end || end == argv[i] || errno || !(v > 0 && v < 1)) {
-                fprintf(stderr, "dfm eval: --adapt-lr needs a learning rate in (0, 1) (got '%s')\n", argv[i]);
-                return 2;
-            }
-            adapt.lr = v;
-        } else if (!strcmp(argv[i], "--render") && i + 1 < argc) {
-            char *end;
-            long v = strtol(argv[++i], &end, 10);
-            if (*end || end == argv[i] || v < 0 || v > 1000000) {
-                fprintf(stderr, "dfm eval: --render needs a number of pairs >= 0 (got '%s')\n", argv[i]);
-                return 2;
-            }
-            n_render = (int)v;
-        } else if (!strcmp(argv[i], "--render-up") || !strcmp(argv[i], "--render-front") ||
-                   !strcmp(argv[i], "--render-width")) {
-            const char *name = argv[i], *value = i + 1 < argc ? argv[++i] : NULL;
-            if (viz_parse_render_option(&vopt, name, value) < 0) {
-                fprintf(stderr, "dfm eval: %s needs %s (got '%s')\n", name,
-                        !strcmp(name, "--render-width") ? "a width in pixels, 800..8000"
-                        : !strcmp(name, "--render-up")  ? "+x, -x, +y, -y, +z or -z"
-                                                        : "+x, -x, +y, -y, +z, -z or auto",
-                        value ? value : "");
-                return 2;
-            }
-        } else if (argv[i][0] == '-' || ckpt) {
-            fprintf(stderr, "dfm eval: unexpected argument '%s'\n", argv[i]);
-            usage(stderr);
-            return 2;
-        } else {
-            ckpt = argv[i];
-        }
-    }
-    if (!ckpt) {
-        usage(stderr);
-        return 2;
-    }
+    const CliOption options[] = {
+        {"data", 0, CLI_STRING, &data, "DIR", "the dataset (default: the one the checkpoint was trained on)",
+         .what = "a dataset directory"},
+        {"pairs", 0, CLI_CALL, &pc, "FILE", "the pairs: 'src tgt' shape names, one pair a line", .call = choose_pairs,
+         .what = "a file of pairs"},
+        {"test", 0, CLI_CALL, &pc, NULL, "all pairs i < j of the test list (the default)", .call = choose_pairs},
+        {"val", 0, CLI_CALL, &pc, NULL,
+         "the validation pairs of the checkpoint's config (data.val_last or data.val_list,\n"
+         "eval.val_pairs): the pairs dfm train validated on", .call = choose_pairs},
+        {"val-of", 0, CLI_CALL, &pc, "CONFIG", "the validation pairs of another config (a .yaml file)",
+         .call = choose_pairs, .what = "a config file"},
+        {"zoomout", 0, CLI_KRANGE, &zr, "K0:K1",
+         "refine each map with ZoomOut from K0 to K1 eigenfunctions (K0 <= fmap.k,\n"
+         "K1 <= model.k_eig; default: the checkpoint's eval.zoomout; none: no ZoomOut)",
+         .what = FMAP_ZOOMOUT_RANGE_RULE " or none"},
+        {"adapt", 0, CLI_INT, &adapt.steps, "N",
+         "fine-tune a copy of the network on each pair for N steps of the model's\n"
+         "unsupervised loss before its map is taken (test-time adaptation; the weights are\n"
+         "restored for the next pair)",
+         .lo = 0, .hi = 100000, .what = "a number of steps in [0, 100000]"},
+        {"adapt-lr", 0, CLI_REAL, &adapt.lr, "LR", "its constant learning rate (default: the checkpoint's optim.lr)",
+         .lo = 0, .hi = 1, .open = true, .what = "a learning rate in (0, 1)"},
+        {"out", 0, CLI_STRING, &out_dir_arg, "DIR",
+         "write the point maps (DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv\n"
+         "and the PCK curve (pck.csv, pck.png) into DIR; without --out only errors.csv\n"
+         "and the PCK curve, into runs/eval/<checkpoint name>", .what = "a directory"},
+        {"render", 0, CLI_INT, &n_render, "N",
+         "draw the first N pairs (in the order of the pairs list) as DIR/<src>__<tgt>.png:\n"
+         "source and target from the front and the back, the target coloured through the\n"
+         "map by the source's colours (its normalised coordinates as RGB)",
+         .lo = 0, .hi = 1000000, .what = "a number of pairs >= 0"},
+        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = render_option,
+         .what = VIZ_RENDER_UP_VALUES},
+        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = render_option,
+         .what = VIZ_RENDER_FRONT_VALUES},
+        {"render-width", 0, CLI_INT, &vopt.width, "W", VIZ_RENDER_WIDTH_HELP, .lo = 800, .hi = 8000,
+         .what = "a width in pixels, 800..8000"},
+    };
+    const CliCommand cmd = {
+        .name = "eval",
+        .synopsis = "CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG] [--zoomout K0:K1]\n"
+                    "                [--adapt N [--adapt-lr LR]] [--out DIR]\n"
+                    "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]",
+        .about = "Evaluates a checkpoint on pairs of shapes: for each pair both shapes' features from the\n"
+                 "trained network, the FM layer, the point map src -> tgt, optional ZoomOut, and the mean\n"
+                 "geodesic error (x100, normalised by sqrt(area of tgt)) where both shapes have ground truth.\n"
+                 "Of --pairs, --test, --val and --val-of the last one given counts.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 1,
+        .pos_names = "CHECKPOINT",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    const char *ckpt = n_pos ? pos[0] : NULL;
+    if (!ckpt) return cli_usage_error(&cmd, "no checkpoint given (usage: dfm eval CHECKPOINT [options])");
+    const char *pairs_file = pc.pairs_file, *val_of = pc.val_of;
+    const bool val = pc.val;
     DfmError err = {0};
     PipelineModel model;
     if (pipeline_model_open(&model, ckpt, &err)) {
@@ -218,12 +203,7 @@ int cmd_eval(int argc, char **argv) {
         return 2;
     }
     int k0 = cfg.eval.zoomout_k0, k1 = cfg.eval.zoomout_k1;
-    if (zoom && strcmp(zoom, "none") && parse_krange(zoom, &k0, &k1)) {
-        fprintf(stderr, "dfm eval: --zoomout %s: expected K0:K1 with 1 <= K0 <= K1 (e.g. 30:100)\n", zoom);
-        pipeline_model_free(&model);
-        return 2;
-    }
-    if (zoom && !strcmp(zoom, "none")) k0 = k1 = 0;
+    if (zr.given) k0 = zr.k0, k1 = zr.k1;
     if (pipeline_zoomout_check(&cfg, k0, k1, &err)) {
         fprintf(stderr, "dfm eval: --zoomout: %s\n", err.msg);
         pipeline_model_free(&model);

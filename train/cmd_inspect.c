@@ -23,19 +23,8 @@
 #include "core/hash.h"
 #include "core/safetensors.h"
 #include "train/checkpoint.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
-
-static void inspect_usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm inspect CHECKPOINT [--no-config]\n"
-            "\n"
-            "Prints a checkpoint's format, step, thread count and other metadata, one line per\n"
-            "tensor (name, dtype, shape, a checksum of its bytes) and the stored config, in a\n"
-            "fixed format: 'diff <(dfm inspect A) <(dfm inspect B)' compares two checkpoints.\n"
-            "\n"
-            "  --no-config  leave out the stored config\n"
-            "  -h, --help   this text\n");
-}
 
 static const char *meta_or_dash(const StFile *f, const char *key) {
     const char *v = st_meta_get(f, key);
@@ -111,32 +100,33 @@ static int print_checkpoint(const StFile *f, int with_config) {
 }
 
 int cmd_inspect(int argc, char **argv) {
-    const char *path = NULL;
-    int with_config = 1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            inspect_usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--no-config")) {
-            with_config = 0;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "dfm inspect: unknown option '%s'\n\n", a);
-            inspect_usage(stderr);
-            return 2;
-        } else if (path) {
-            fprintf(stderr, "dfm inspect: one checkpoint at a time ('%s' and '%s'); to compare two:\n"
-                            "  diff <(dfm inspect A) <(dfm inspect B)\n", path, a);
-            return 2;
-        } else {
-            path = a;
-        }
-    }
-    if (!path) {
-        fprintf(stderr, "dfm inspect: no checkpoint given\n\n");
-        inspect_usage(stderr);
+    bool with_config = true;
+    const CliOption options[] = {
+        {"no-config", 0, CLI_UNSET, &with_config, NULL, "leave out the stored config", .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "inspect",
+        .synopsis = "CHECKPOINT [--no-config]",
+        .about = "Prints a checkpoint's format, step, thread count and other metadata, one line per\n"
+                 "tensor (name, dtype, shape, a checksum of its bytes) and the stored config, in a\n"
+                 "fixed format: 'diff <(dfm inspect A) <(dfm inspect B)' compares two checkpoints.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = -1,
+        .pos_names = "CHECKPOINT",
+    };
+    const char **pos = malloc(sizeof(char *) * (size_t)(argc > 1 ? argc : 1));
+    if (!pos) return 1;
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    const char *path = n_pos ? pos[0] : NULL, *second = n_pos > 1 ? pos[1] : NULL;
+    free(pos);
+    if (prc != CLI_CONTINUE) return prc;
+    if (second) {
+        fprintf(stderr, "dfm inspect: one checkpoint at a time ('%s' and '%s'); to compare two:\n"
+                        "  diff <(dfm inspect A) <(dfm inspect B)\n", path, second);
         return 2;
     }
+    if (!path) return cli_usage_error(&cmd, "no checkpoint given");
     StFile f;
     DfmError err = {0};
     if (checkpoint_open(&f, path, &err)) {

@@ -31,80 +31,16 @@
 #include "fmap/eval.h"
 #include "fmap/mwp.h"
 #include "fmap/fmap_file.h"
+#include "fmap/zoomout_range.h"
 #include "geom/op_cache.h"
 #include "geom/vts_io.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/dataset.h"
 #include "train/ops_provider.h"
 #include "train/adapt.h"
 #include "train/pipeline.h"
 #include "viz/pair_image.h"
-
-static void match_usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm match SRC TGT [--model CKPT [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
-            "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
-            "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
-            "                 [-v] --out MAP\n"
-            "\n"
-            "Matches two meshes. Without --model, axiomatic matching: WKS descriptors -> functional map\n"
-            "(descriptor preservation, Laplacian and descriptor commutativity, orientation) -> point map\n"
-            "-> optional ZoomOut. With --model, the learned pipeline of dfm eval: operators (from the\n"
-            "operator cache) -> input features -> DiffusionNet -> FM layer -> point map -> optional ZoomOut.\n"
-            "SRC, TGT   meshes (.off, .obj, .ply); both are normalised to unit area. The same file twice\n"
-            "           is read and precomputed once.\n"
-            "--out MAP  output: one line per SRC vertex, the matched TGT vertex (0-based)\n"
-            "--model CKPT  a checkpoint of dfm train (e.g. checkpoints/faust_r_unsupervised.safetensors);\n"
-            "           the meshes need more vertices than its model.k_eig\n"
-            "--adapt N  with --model: fine-tune a copy of the network on this pair for N steps of the model's\n"
-            "           unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)\n"
-            "--adapt-lr LR  its constant learning rate (default: the checkpoint's optim.lr)\n"
-            "--zoomout K0:K1  refine with ZoomOut from K0 to K1 eigenpairs. Axiomatic: K0 < K1 <= 300.\n"
-            "           --model: K0 <= fmap.k, K1 <= model.k_eig, step 1 as in dfm eval; default the\n"
-            "           checkpoint's eval.zoomout, 'none' for no ZoomOut\n"
-            "--cache DIR  operator cache directory: each mesh's eigenbasis is loaded from it, or built and\n"
-            "           stored (axiomatic: K = max(K, K1) eigenpairs, so 'dfm precompute MESH --k K' fills\n"
-            "           it ahead). Default: --model the checkpoint's data.cache_dir, else $DFM_CACHE,\n"
-            "           $XDG_CACHE_HOME/dfm, ~/.cache/dfm\n"
-            "--no-cache neither read nor write the operator cache\n"
-            "--gt SRC_VTS TGT_VTS  also evaluate the map against ground-truth correspondences\n"
-            "           (.vts, line i of both names matching vertices) and print the mean\n"
-            "           geodesic error x100 (heat-method geodesics on TGT, divided by sqrt(area))\n"
-            "--render PNG  also draw the map: source and target side by side, each from the front and\n"
-            "           the back, the source coloured by its normalised coordinates as RGB, the target by\n"
-            "           the same colours carried through the map:\n"
-            VIZ_RENDER_OPTIONS_HELP
-            "--fmap-out C  also write the functional map: C takes spectral coefficients on TGT to those on\n"
-            "           SRC (the direction values go with this point map: dfm transfer TGT SRC --fmap C),\n"
-            "           with the two bases' sizes and keys. --model: the FM layer's (ZoomOut's with\n"
-            "           --zoomout); axiomatic: the one of the final point map, Phi_SRC^+ Phi_TGT[MAP]\n"
-            "-v         print timings\n"
-            "Axiomatic method only:\n"
-            "--k K      size of the functional map (default 35; with --zoomout, K0)\n"
-            "--step S   ZoomOut growth per iteration (default 5)\n"
-            "--samples N  run the ZoomOut iterations on N random SRC vertices (K1 < N; default 0 = all;\n"
-            "           N >= the vertex count of SRC means all)\n"
-            "--orient W weight of the orientation-preserving term, relative to the others\n"
-            "           (default 1; 0 = the classic energy without it)\n"
-            "--method M fm (default): as above; mwp: the point map of the functional map refined by\n"
-            "           multiscale spectral manifold wavelet preservation (Hu et al. 2021) at a fixed\n"
-            "           size instead of ZoomOut (not combined with --zoomout)\n"
-            "--mwp-k K  size of the MWP maps (default 100, <= 300)\n"
-            "--mwp-scales N  Meyer wavelet scales (default 5)\n"
-            "--mwp-iters N   at most N map updates (default 10; stops when the map is stable)\n");
-}
-
-static int parse_int(const char *s, int lo, int hi, int *out) {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (errno || end == s || *end || v < lo || v > hi) return -1;
-    *out = (int)v;
-    return 0;
-}
-
-// "-v", "--out" and the like (a lone "-" is not an option).
-static int is_option(const char *a) { return a[0] == '-' && a[1] != '\0'; }
 
 static int write_map(const char *path, const int *map, int n, DfmError *err) {
     AtomicFile af;
@@ -133,6 +69,7 @@ typedef struct MatchArgs {
     const char *model;      // checkpoint, or NULL: axiomatic
     int k, k0, k1, step, n_samples;  // k, k0, k1: -1 = not given
     bool zoom_none;         // --zoomout none
+    bool verbose;           // -v
     double w_orient;
     bool axiomatic_opt;     // one of --k --step --samples --orient --method --mwp-* was given
     bool mwp;               // --method mwp
@@ -141,7 +78,6 @@ typedef struct MatchArgs {
     bool no_cache;
     bool want_fmap;         // --fmap-out given
     AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
-    int verbose;
 } MatchArgs;
 
 // What either method leaves for the common steps (ground truth, output), and what it owns.
@@ -309,175 +245,127 @@ static int check_gt(const Matched *m, const char *gt_src, const char *gt_tgt, Df
     return 0;
 }
 
+static int choose_method(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    if (strcmp(value, "mwp") && strcmp(value, "fm")) return -1;
+    *(bool *)o->target = !strcmp(value, "mwp");
+    return 0;
+}
+
+static int render_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    char name[64];
+    snprintf(name, sizeof name, "--%s", o->name);
+    return viz_parse_render_option(o->target, name, value) < 0 ? -1 : 0;
+}
+
 int cmd_match(int argc, char **argv) {
-    const char *pos[2] = {NULL, NULL};
-    int npos = 0;
     MatchArgs a = {.k = -1, .k0 = -1, .k1 = -1, .step = 5, .w_orient = fmap_axiomatic_defaults().w_orient,
                    .mwp_params = fmap_mwp_defaults()};
-    const char *out = NULL, *gt_src = NULL, *gt_tgt = NULL, *render = NULL, *fmap_out = NULL;
+    const char *out = NULL, *gt[2] = {NULL, NULL}, *render = NULL, *fmap_out = NULL;
+    CliKRange zr = {0};
     VizPairImageOptions vopt = viz_pair_image_defaults();
-    for (int i = 1; i < argc; i++) {
-        const char *s = argv[i];
-        int has_val = i + 1 < argc;
-        if (!strcmp(s, "--help") || !strcmp(s, "-h")) {
-            match_usage(stdout);
-            return 0;
-        } else if (!strcmp(s, "-v")) {
-            a.verbose = 1;
-        } else if (!strcmp(s, "--k")) {
-            a.axiomatic_opt = true;
-            if (!has_val || parse_int(argv[++i], 2, 300, &a.k)) {
-                fprintf(stderr, "dfm match: --k needs an integer in [2, 300] (got '%s')\n", has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--step")) {
-            a.axiomatic_opt = true;
-            if (!has_val || parse_int(argv[++i], 1, 300, &a.step)) {
-                fprintf(stderr, "dfm match: --step needs an integer in [1, 300] (got '%s')\n", has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--samples")) {
-            a.axiomatic_opt = true;
-            if (!has_val || parse_int(argv[++i], 0, 1 << 30, &a.n_samples)) {
-                fprintf(stderr, "dfm match: --samples needs an integer >= 0 (got '%s')\n", has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--zoomout")) {
-            if (!has_val) {
-                fprintf(stderr, "dfm match: --zoomout needs K0:K1\n");
-                return 2;
-            }
-            const char *v = argv[++i];
-            if (!strcmp(v, "none")) {
-                a.zoom_none = true;
-                a.k0 = a.k1 = -1;
-                continue;
-            }
-            a.zoom_none = false;
-            const char *colon = strchr(v, ':');
-            char first[32];
-            if (!colon || colon - v >= (long)sizeof first) {
-                fprintf(stderr, "dfm match: --zoomout expects K0:K1, e.g. 35:110 (got '%s')\n", v);
-                return 2;
-            }
-            memcpy(first, v, (size_t)(colon - v));
-            first[colon - v] = '\0';
-            if (parse_int(first, 2, 300, &a.k0) || parse_int(colon + 1, 2, 300, &a.k1) || a.k1 <= a.k0) {
-                fprintf(stderr, "dfm match: --zoomout K0:K1 needs integers 2 <= K0 < K1 <= 300 (got '%s')\n", v);
-                return 2;
-            }
-        } else if (!strcmp(s, "--orient")) {
-            a.axiomatic_opt = true;
-            char *end;
-            if (!has_val || (a.w_orient = strtod(argv[++i], &end), *end) || !(a.w_orient >= 0) ||
-                a.w_orient > 1e12) {
-                fprintf(stderr, "dfm match: --orient needs a number >= 0 (got '%s')\n", has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--method")) {
-            a.axiomatic_opt = true;
-            const char *v = has_val ? argv[++i] : "";
-            if (!strcmp(v, "mwp") || !strcmp(v, "fm")) {
-                a.mwp = !strcmp(v, "mwp");
-            } else {
-                fprintf(stderr, "dfm match: --method needs fm or mwp (got '%s')\n", v);
-                return 2;
-            }
-        } else if (!strcmp(s, "--mwp-k") || !strcmp(s, "--mwp-scales") || !strcmp(s, "--mwp-iters")) {
-            a.axiomatic_opt = true;
-            int *dst = !strcmp(s, "--mwp-k") ? &a.mwp_params.k : !strcmp(s, "--mwp-scales") ? &a.mwp_params.n_scales
-                                                                                             : &a.mwp_params.iters;
-            int lo = !strcmp(s, "--mwp-k") ? 2 : 1, hi = !strcmp(s, "--mwp-k") ? 300 : !strcmp(s, "--mwp-scales") ? 32 : 1000;
-            if (!has_val || parse_int(argv[++i], lo, hi, dst)) {
-                fprintf(stderr, "dfm match: %s needs an integer in [%d, %d] (got '%s')\n", s, lo, hi,
-                        has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--model")) {
-            if (!has_val) {
-                fprintf(stderr, "dfm match: --model needs a checkpoint file (.safetensors)\n");
-                return 2;
-            }
-            a.model = argv[++i];
-        } else if (!strcmp(s, "--adapt") || !strcmp(s, "--adapt-lr")) {
-            char *end = NULL;
-            errno = 0;
-            bool steps = !strcmp(s, "--adapt");
-            double v = has_val ? strtod(argv[i + 1], &end) : 0;
-            if (!has_val || *end || end == argv[i + 1] || errno ||
-                (steps ? !(v >= 0 && v <= 100000 && v == (int)v) : !(v > 0 && v < 1))) {
-                fprintf(stderr, "dfm match: %s needs %s (got '%s')\n", s,
-                        steps ? "a number of steps in [0, 100000]" : "a learning rate in (0, 1)",
-                        has_val ? argv[i + 1] : "");
-                return 2;
-            }
-            if (steps) a.adapt.steps = (int)v;
-            else a.adapt.lr = v;
-            i++;
-        } else if (!strcmp(s, "--cache")) {
-            if (!has_val || !*argv[i + 1]) {
-                fprintf(stderr, "dfm match: --cache needs a directory\n");
-                return 2;
-            }
-            a.cache_dir = argv[++i];
-        } else if (!strcmp(s, "--no-cache")) {
-            a.no_cache = true;
-        } else if (!strcmp(s, "--gt")) {
-            // Two paths, neither of them an option: "--gt A --out M" must not take "--out" as
-            // the second file (and M for a mesh).
-            int have = 0;
-            while (have < 2 && i + 1 + have < argc && !is_option(argv[i + 1 + have])) have++;
-            if (have < 2) {
-                fprintf(stderr, "dfm match: --gt needs two .vts files, SRC_VTS TGT_VTS (got %s%s%s)\n",
-                        have ? "only '" : "none", have ? argv[i + 1] : "", have ? "'" : "");
-                return 2;
-            }
-            gt_src = argv[++i];
-            gt_tgt = argv[++i];
-        } else if (!strcmp(s, "--fmap-out")) {
-            if (!has_val) {
-                fprintf(stderr, "dfm match: --fmap-out needs a path\n");
-                return 2;
-            }
-            fmap_out = argv[++i];
-        } else if (!strcmp(s, "--render")) {
-            if (!has_val) {
-                fprintf(stderr, "dfm match: --render needs a .png path\n");
-                return 2;
-            }
-            render = argv[++i];
-        } else if (!strcmp(s, "--render-up") || !strcmp(s, "--render-front") || !strcmp(s, "--render-width")) {
-            if (viz_parse_render_option(&vopt, s, has_val ? argv[++i] : NULL) < 0) {
-                fprintf(stderr, "dfm match: %s needs %s (got '%s')\n", s,
-                        !strcmp(s, "--render-width") ? "a width in pixels, 800..8000"
-                        : !strcmp(s, "--render-up")  ? "+x, -x, +y, -y, +z or -z"
-                                                     : "+x, -x, +y, -y, +z, -z or auto",
-                        has_val ? argv[i] : "");
-                return 2;
-            }
-        } else if (!strcmp(s, "--out")) {
-            if (!has_val) {
-                fprintf(stderr, "dfm match: --out needs a path\n");
-                return 2;
-            }
-            out = argv[++i];
-        } else if (s[0] == '-' && s[1]) {
-            fprintf(stderr, "dfm match: unknown option '%s'\n\n", s);
-            match_usage(stderr);
-            return 2;
-        } else {
-            if (npos == 2) {
-                fprintf(stderr, "dfm match: too many arguments ('%s'): expected SRC TGT\n", s);
-                return 2;
-            }
-            pos[npos++] = s;
-        }
+    bool *ax = &a.axiomatic_opt;  // the options of the axiomatic method only
+    const CliOption options[] = {
+        {"out", 0, CLI_STRING, &out, "MAP", "output: one line per SRC vertex, the matched TGT vertex (0-based)",
+         .what = "a path"},
+        {"model", 0, CLI_STRING, &a.model, "CKPT",
+         "a checkpoint of dfm train (e.g. checkpoints/faust_r_unsupervised.safetensors);\n"
+         "the meshes need more vertices than its model.k_eig",
+         .what = "a checkpoint file (.safetensors)"},
+        {"adapt", 0, CLI_INT, &a.adapt.steps, "N",
+         "with --model: fine-tune a copy of the network on this pair for N steps of the\n"
+         "model's unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)",
+         .lo = 0, .hi = 100000, .what = "a number of steps in [0, 100000]"},
+        {"adapt-lr", 0, CLI_REAL, &a.adapt.lr, "LR", "its constant learning rate (default: the checkpoint's optim.lr)",
+         .lo = 0, .hi = 1, .open = true, .what = "a learning rate in (0, 1)"},
+        {"zoomout", 0, CLI_KRANGE, &zr, "K0:K1",
+         "refine with ZoomOut from K0 to K1 eigenpairs, 2 <= K0 <= K1 <= 1024.\n"
+         "--model: K0 <= fmap.k, K1 <= model.k_eig, step 1 as in dfm eval; default the\n"
+         "checkpoint's eval.zoomout, 'none' for no ZoomOut",
+         .what = FMAP_ZOOMOUT_RANGE_RULE " or none"},
+        {"cache", 0, CLI_STRING, &a.cache_dir, "DIR",
+         "operator cache directory: each mesh's eigenbasis is loaded from it, or built and\n"
+         "stored (axiomatic: K = max(K, K1) eigenpairs, so 'dfm precompute MESH --k K' fills\n"
+         "it ahead). Default: --model the checkpoint's data.cache_dir, else $DFM_CACHE,\n"
+         "$XDG_CACHE_HOME/dfm, ~/.cache/dfm",
+         .what = "a directory"},
+        {"no-cache", 0, CLI_FLAG, &a.no_cache, NULL, "neither read nor write the operator cache", .what = NULL},
+        {"gt", 0, CLI_PAIR, gt, "SRC_VTS TGT_VTS",
+         "also evaluate the map against ground-truth correspondences (.vts, line i of both\n"
+         "naming matching vertices) and print the mean geodesic error x100 (heat-method\n"
+         "geodesics on TGT, divided by sqrt(area))",
+         .what = "two .vts files, SRC_VTS TGT_VTS"},
+        {"render", 0, CLI_STRING, &render, "PNG",
+         "also draw the map: source and target side by side, each from the front and the\n"
+         "back, the source coloured by its normalised coordinates as RGB, the target by the\n"
+         "same colours carried through the map",
+         .what = "a .png path"},
+        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = render_option,
+         .what = VIZ_RENDER_UP_VALUES},
+        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = render_option,
+         .what = VIZ_RENDER_FRONT_VALUES},
+        {"render-width", 0, CLI_INT, &vopt.width, "W", VIZ_RENDER_WIDTH_HELP, .lo = 800, .hi = 8000,
+         .what = "a width in pixels, 800..8000"},
+        {"fmap-out", 0, CLI_STRING, &fmap_out, "C",
+         "also write the functional map: C takes spectral coefficients on TGT to those on\n"
+         "SRC (the direction values go with this point map: dfm transfer TGT SRC --fmap C),\n"
+         "with the two bases' sizes and keys. --model: the FM layer's (ZoomOut's with\n"
+         "--zoomout); axiomatic: the one of the final point map, Phi_SRC^+ Phi_TGT[MAP]",
+         .what = "a path"},
+        {"verbose", 'v', CLI_FLAG, &a.verbose, NULL, "print timings", .what = NULL},
+        {"k", 0, CLI_INT, &a.k, "K", "axiomatic: size of the functional map (default 35; with --zoomout, K0)",
+         .lo = 2, .hi = 300, .given = ax},
+        {"step", 0, CLI_INT, &a.step, "S", "axiomatic: ZoomOut growth per iteration (default 5)", .lo = 1, .hi = 300,
+         .given = ax},
+        {"samples", 0, CLI_INT, &a.n_samples, "N",
+         "axiomatic: run the ZoomOut iterations on N random SRC vertices (K1 < N; default\n"
+         "0 = all; N >= the vertex count of SRC means all)",
+         .lo = 0, .hi = 1 << 30, .given = ax},
+        {"orient", 0, CLI_REAL, &a.w_orient, "W",
+         "axiomatic: weight of the orientation-preserving term, relative to the others\n"
+         "(default 1; 0 = the classic energy without it)",
+         .lo = 0, .hi = 1e12, .given = ax},
+        {"method", 0, CLI_CALL, &a.mwp, "M",
+         "axiomatic: fm (default) as above; mwp: the point map of the functional map\n"
+         "refined by multiscale spectral manifold wavelet preservation (Hu et al. 2021) at a\n"
+         "fixed size instead of ZoomOut (not combined with --zoomout)",
+         .call = choose_method, .what = "fm or mwp", .given = ax},
+        {"mwp-k", 0, CLI_INT, &a.mwp_params.k, "K", "axiomatic: size of the MWP maps (default 100)", .lo = 2,
+         .hi = 300, .given = ax},
+        {"mwp-scales", 0, CLI_INT, &a.mwp_params.n_scales, "N", "axiomatic: Meyer wavelet scales (default 5)",
+         .lo = 1, .hi = 32, .given = ax},
+        {"mwp-iters", 0, CLI_INT, &a.mwp_params.iters, "N",
+         "axiomatic: at most N map updates (default 10; stops when the map is stable)", .lo = 1, .hi = 1000,
+         .given = ax},
+    };
+    const CliCommand cmd = {
+        .name = "match",
+        .synopsis = "SRC TGT [--model CKPT [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+                    "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
+                    "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
+                    "                 [-v] --out MAP",
+        .about = "Matches two meshes. Without --model, axiomatic matching: WKS descriptors -> functional map\n"
+                 "(descriptor preservation, Laplacian and descriptor commutativity, orientation) -> point map\n"
+                 "-> optional ZoomOut. With --model, the learned pipeline of dfm eval: operators (from the\n"
+                 "operator cache) -> input features -> DiffusionNet -> FM layer -> point map -> optional ZoomOut.\n"
+                 "SRC, TGT: meshes (.off, .obj, .ply); both are normalised to unit area. The same file twice\n"
+                 "is read and precomputed once. The options marked axiomatic are not combined with --model.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 2,
+        .pos_names = "SRC TGT",
+    };
+    const char *pos[2];
+    int npos, prc = cli_parse(&cmd, argc, argv, pos, &npos);
+    if (prc != CLI_CONTINUE) return prc;
+    if (npos != 2 || !out) return cli_usage_error(&cmd, "%s", npos != 2 ? "need SRC and TGT meshes" : "--out MAP is required");
+    if (zr.given) {
+        a.zoom_none = zr.none;
+        a.k0 = zr.none ? -1 : zr.k0;
+        a.k1 = zr.none ? -1 : zr.k1;
     }
-    if (npos != 2 || !out) {
-        fprintf(stderr, "dfm match: %s\n\n", npos != 2 ? "need SRC and TGT meshes" : "--out MAP is required");
-        match_usage(stderr);
-        return 2;
-    }
+    const char *gt_src = gt[0], *gt_tgt = gt[1];
     a.src = pos[0];
     a.tgt = pos[1];
     if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0)) {

@@ -6,51 +6,9 @@
 #include <string.h>
 
 #include "core/timer.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/perturb.h"
-
-static void usage(FILE *f) {
-    PerturbOptions d = perturb_default_options();
-    fprintf(f,
-            "usage: dfm perturb SRC_DIR --out DIR [--seed S] [--variants LIST] [--list FILE] [--noise-sigma F]\n"
-            "                   [--decimate MIN:MAX] [--aniso MIN:MAX] [--aniso-ratio R] [--no-shuffle] [--floor]\n"
-            "\n"
-            "Writes perturbed copies of the shapes listed in SRC_DIR/FILE (default test.txt), with their\n"
-            "ground truth carried through, as datasets DIR/<variant>/ (off/, corres/, test.txt) that\n"
-            "'dfm eval --data DIR/<variant> --test' reads. Variants (default: all):\n"
-            "  aniso     remeshed with edge lengths changing R-fold along x: dense on one side, coarse on\n"
-            "            the other, about MIN..MAX vertices (default %d:%d, R = %g)\n"
-            "  decimate  quadric edge collapse to MIN..MAX vertices (default %d:%d)\n"
-            "  noise     vertices moved along their normals, sigma = F x the mean edge length (default %g)\n"
-            "  shuffle   vertex order only\n"
-            "Every variant's vertex order is also shuffled unless --no-shuffle. Everything is drawn from\n"
-            "--seed (default %llu) and the shape names: the same command writes the same files.\n"
-            "--floor also scores the ground-truth map itself on all pairs (dfm eval's protocol).\n",
-            d.aniso_min, d.aniso_max, d.aniso_ratio, d.decimate_min, d.decimate_max, d.noise_sigma,
-            (unsigned long long)d.seed);
-}
-
-static int parse_range(const char *s, int *lo, int *hi) {
-    char *e;
-    errno = 0;
-    long a = strtol(s, &e, 10);
-    if (errno || e == s || *e != ':') return -1;
-    const char *t = e + 1;
-    long b = strtol(t, &e, 10);
-    if (errno || e == t || *e || a < 4 || b < a || b > 100000000) return -1;
-    *lo = (int)a;
-    *hi = (int)b;
-    return 0;
-}
-
-static int parse_double(const char *s, double lo, double hi, double *out) {
-    char *e;
-    errno = 0;
-    double v = strtod(s, &e);
-    if (errno || e == s || *e || !(v >= lo && v <= hi)) return -1;
-    *out = v;
-    return 0;
-}
 
 static int parse_variants(const char *s, bool want[PERTURB_N_KINDS]) {
     char buf[256];
@@ -66,67 +24,83 @@ static int parse_variants(const char *s, bool want[PERTURB_N_KINDS]) {
     return n > 0 ? 0 : -1;
 }
 
+static int variants_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    return parse_variants(value, o->target);
+}
+
+// MIN:MAX vertex counts: two integers, 4 <= MIN <= MAX <= 10^8 (target: int[2]).
+static int vertex_range_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    int *r = o->target, lo, hi;
+    const char *colon = strchr(value, ':');
+    char first[32];
+    if (!colon || colon - value >= (long)sizeof first) return -1;
+    memcpy(first, value, (size_t)(colon - value));
+    first[colon - value] = '\0';
+    if (cli_parse_int(first, 4, 100000000, &lo) || cli_parse_int(colon + 1, lo, 100000000, &hi)) return -1;
+    r[0] = lo;
+    r[1] = hi;
+    return 0;
+}
+
 int cmd_perturb(int argc, char **argv) {
     PerturbOptions opt = perturb_default_options();
+    const PerturbOptions d = opt;
     bool want[PERTURB_N_KINDS];
     for (int k = 0; k < PERTURB_N_KINDS; k++) want[k] = true;
-    const char *src = NULL, *out = NULL, *list = "test.txt";
+    const char *out = NULL, *list = "test.txt";
     bool floor = false;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        bool has = i + 1 < argc;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--out") && has) {
-            out = argv[++i];
-        } else if (!strcmp(a, "--list") && has) {
-            list = argv[++i];
-        } else if (!strcmp(a, "--seed") && has) {
-            char *e;
-            errno = 0;
-            opt.seed = strtoull(argv[++i], &e, 10);
-            if (errno || *e || argv[i][0] == '-' || !argv[i][0]) {
-                fprintf(stderr, "dfm perturb: --seed needs a non-negative integer (got '%s')\n", argv[i]);
-                return 2;
-            }
-        } else if (!strcmp(a, "--variants") && has) {
-            if (parse_variants(argv[++i], want)) {
-                fprintf(stderr, "dfm perturb: --variants needs a comma-separated list of aniso, decimate, noise, "
-                                "shuffle (got '%s')\n", argv[i]);
-                return 2;
-            }
-        } else if (!strcmp(a, "--noise-sigma") && has) {
-            if (parse_double(argv[++i], 0, 10, &opt.noise_sigma)) {
-                fprintf(stderr, "dfm perturb: --noise-sigma needs a number in [0, 10] (got '%s')\n", argv[i]);
-                return 2;
-            }
-        } else if (!strcmp(a, "--aniso-ratio") && has) {
-            if (parse_double(argv[++i], 1, 100, &opt.aniso_ratio)) {
-                fprintf(stderr, "dfm perturb: --aniso-ratio needs a number in [1, 100] (got '%s')\n", argv[i]);
-                return 2;
-            }
-        } else if ((!strcmp(a, "--decimate") || !strcmp(a, "--aniso")) && has) {
-            bool dec = !strcmp(a, "--decimate");
-            if (parse_range(argv[++i], dec ? &opt.decimate_min : &opt.aniso_min, dec ? &opt.decimate_max : &opt.aniso_max)) {
-                fprintf(stderr, "dfm perturb: %s needs MIN:MAX vertex counts, 4 <= MIN <= MAX (got '%s')\n", a, argv[i]);
-                return 2;
-            }
-        } else if (!strcmp(a, "--no-shuffle")) {
-            opt.shuffle = false;
-        } else if (!strcmp(a, "--floor")) {
-            floor = true;
-        } else if (a[0] == '-' || src) {
-            fprintf(stderr, "dfm perturb: unexpected argument '%s' (see --help)\n", a);
-            return 2;
-        } else {
-            src = a;
-        }
-    }
-    if (!src || !out) {
-        fprintf(stderr, "dfm perturb: missing %s (see --help)\n", !src ? "SRC_DIR" : "--out DIR");
-        return 2;
-    }
+    int decimate[2] = {opt.decimate_min, opt.decimate_max}, aniso[2] = {opt.aniso_min, opt.aniso_max};
+    char about[2048];
+    snprintf(about, sizeof about,
+             "Writes perturbed copies of the shapes listed in SRC_DIR/FILE (default test.txt), with their\n"
+             "ground truth carried through, as datasets DIR/<variant>/ (off/, corres/, test.txt) that\n"
+             "'dfm eval --data DIR/<variant> --test' reads. Variants (default: all):\n"
+             "  aniso     remeshed with edge lengths changing R-fold along x: dense on one side, coarse on\n"
+             "            the other, about MIN..MAX vertices (default %d:%d, R = %g)\n"
+             "  decimate  quadric edge collapse to MIN..MAX vertices (default %d:%d)\n"
+             "  noise     vertices moved along their normals, sigma = F x the mean edge length (default %g)\n"
+             "  shuffle   vertex order only\n"
+             "Every variant's vertex order is also shuffled unless --no-shuffle. Everything is drawn from\n"
+             "--seed (default %llu) and the shape names: the same command writes the same files.",
+             d.aniso_min, d.aniso_max, d.aniso_ratio, d.decimate_min, d.decimate_max, d.noise_sigma,
+             (unsigned long long)d.seed);
+    const CliOption options[] = {
+        {"out", 0, CLI_STRING, &out, "DIR", "the output directory (one dataset per variant)", .what = "a directory"},
+        {"seed", 0, CLI_U64, &opt.seed, "S", "the seed of every random choice", .lo = 0, .hi = 0,
+         .what = "a non-negative integer"},
+        {"variants", 0, CLI_CALL, want, "LIST", "comma-separated: aniso, decimate, noise, shuffle (default all)",
+         .call = variants_option, .what = "a comma-separated list of aniso, decimate, noise, shuffle"},
+        {"list", 0, CLI_STRING, &list, "FILE", "the shapes to perturb: a list in SRC_DIR (default test.txt)",
+         .what = "a file name"},
+        {"noise-sigma", 0, CLI_REAL, &opt.noise_sigma, "F", "noise: sigma in mean edge lengths", .lo = 0, .hi = 10},
+        {"decimate", 0, CLI_CALL, decimate, "MIN:MAX", "decimate: the vertex counts", .call = vertex_range_option,
+         .what = "MIN:MAX vertex counts, 4 <= MIN <= MAX"},
+        {"aniso", 0, CLI_CALL, aniso, "MIN:MAX", "aniso: the vertex counts", .call = vertex_range_option,
+         .what = "MIN:MAX vertex counts, 4 <= MIN <= MAX"},
+        {"aniso-ratio", 0, CLI_REAL, &opt.aniso_ratio, "R", "aniso: the ratio R of edge lengths", .lo = 1, .hi = 100},
+        {"no-shuffle", 0, CLI_UNSET, &opt.shuffle, NULL, "keep each variant's vertex order", .what = NULL},
+        {"floor", 0, CLI_FLAG, &floor, NULL, "also score the ground-truth map itself on all pairs (dfm eval's protocol)",
+         .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "perturb",
+        .synopsis = "SRC_DIR --out DIR [--seed S] [--variants LIST] [--list FILE] [--noise-sigma F]\n"
+                    "                   [--decimate MIN:MAX] [--aniso MIN:MAX] [--aniso-ratio R] [--no-shuffle] [--floor]",
+        .about = about,
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 1,
+        .pos_names = "SRC_DIR",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    if (!n_pos || !out) return cli_usage_error(&cmd, "missing %s", !n_pos ? "SRC_DIR" : "--out DIR");
+    const char *src = pos[0];
+    opt.decimate_min = decimate[0], opt.decimate_max = decimate[1];
+    opt.aniso_min = aniso[0], opt.aniso_max = aniso[1];
     DfmError err = {0};
     double t0 = dfm_now_ms();
     if (perturb_dataset_write(src, list, out, want, &opt, floor, stdout, &err)) {

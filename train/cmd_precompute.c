@@ -18,25 +18,10 @@
 #include "geom/mesh_io.h"
 #include "geom/mesh_normalize.h"
 #include "geom/op_cache.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/fsutil.h"
 #include "train/staged_dir.h"
-
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm precompute MESH... [--k K] [--out DIR] [--cache DIR] [--no-cache] [--no-normalize]\n"
-            "\n"
-            "Builds (or loads from the operator cache) each mesh's Laplacian, mass, K eigenpairs,\n"
-            "tangent frames and gradient operators.\n"
-            "\n"
-            "  --k K           eigenpairs per mesh (default 128)\n"
-            "  --out DIR       also write DIR/<name>.evals.txt and DIR/<name>.evecs.npy (V x K float64)\n"
-            "  --cache DIR     operator cache directory (default: $DFM_CACHE, else\n"
-            "                  $XDG_CACHE_HOME/dfm, else ~/.cache/dfm)\n"
-            "  --no-cache      neither read nor write the cache\n"
-            "  --no-normalize  use the coordinates as they are (default: centre, scale to unit area)\n"
-            "  -h, --help      this text\n");
-}
 
 // "dir/a/b/tr_reg_000.off" → "tr_reg_000" into buf.
 static void mesh_name(char *buf, size_t n, const char *path) {
@@ -57,70 +42,44 @@ static int write_evals(const char *path, const double *evals, int k, DfmError *e
     return rc;
 }
 
-static int parse_k(const char *s, int *k) {
-    char *end;
-    errno = 0;
-    long v = strtol(s, &end, 10);
-    if (errno || end == s || *end || v < 1 || v > 100000) return -1;
-    *k = (int)v;
-    return 0;
-}
-
 int cmd_precompute(int argc, char **argv) {
-    int k = 128, normalize = 1;
+    int k = 128;
+    bool normalize = true, no_cache = false;
     const char *out_dir = NULL;
     OpCacheConfig cfg;
     op_cache_default_config(&cfg);
+    const CliOption options[] = {
+        {"k", 0, CLI_INT, &k, "K", "eigenpairs per mesh (default 128)", .lo = 1, .hi = 100000},
+        {"out", 0, CLI_STRING, &out_dir, "DIR",
+         "also write DIR/<name>.evals.txt and DIR/<name>.evecs.npy (V x K float64)", .what = "a directory"},
+        {"cache", 0, CLI_STRING, &cfg.dir, "DIR",
+         "operator cache directory (default: $DFM_CACHE, else $XDG_CACHE_HOME/dfm,\nelse ~/.cache/dfm)",
+         .what = "a non-empty directory"},
+        {"no-cache", 0, CLI_FLAG, &no_cache, NULL, "neither read nor write the cache", .what = NULL},
+        {"no-normalize", 0, CLI_UNSET, &normalize, NULL,
+         "use the coordinates as they are (default: centre, scale to unit area)", .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "precompute",
+        .synopsis = "MESH... [--k K] [--out DIR] [--cache DIR] [--no-cache] [--no-normalize]",
+        .about = "Builds (or loads from the operator cache) each mesh's Laplacian, mass, K eigenpairs,\n"
+                 "tangent frames and gradient operators.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = -1,
+        .pos_names = "MESH...",
+    };
     const char **meshes = malloc(sizeof(char *) * (size_t)(argc > 1 ? argc : 1));
-    int nm = 0;
     if (!meshes) return 1;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            usage(stdout);
-            free(meshes);
-            return 0;
-        } else if (!strcmp(a, "--k") || !strcmp(a, "--out") || !strcmp(a, "--cache")) {
-            if (i + 1 >= argc) {
-                fprintf(stderr, "dfm precompute: %s needs a value\n", a);
-                free(meshes);
-                return 2;
-            }
-            const char *v = argv[++i];
-            if (!strcmp(a, "--k")) {
-                if (parse_k(v, &k)) {
-                    fprintf(stderr, "dfm precompute: --k '%s' is not an integer in [1, 100000]\n", v);
-                    free(meshes);
-                    return 2;
-                }
-            } else if (!strcmp(a, "--out")) {
-                out_dir = v;
-            } else {
-                if (!*v) {
-                    fprintf(stderr, "dfm precompute: --cache needs a non-empty directory\n");
-                    free(meshes);
-                    return 2;
-                }
-                cfg.dir = v;
-            }
-        } else if (!strcmp(a, "--no-cache")) {
-            cfg.enabled = 0;
-        } else if (!strcmp(a, "--no-normalize")) {
-            normalize = 0;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "dfm precompute: unknown option '%s'\n\n", a);
-            usage(stderr);
-            free(meshes);
-            return 2;
-        } else {
-            meshes[nm++] = a;
-        }
-    }
-    if (nm == 0) {
-        fprintf(stderr, "dfm precompute: no mesh given\n\n");
-        usage(stderr);
+    int nm, prc = cli_parse(&cmd, argc, argv, meshes, &nm);
+    if (prc != CLI_CONTINUE) {
         free(meshes);
-        return 2;
+        return prc;
+    }
+    if (no_cache) cfg.enabled = 0;
+    if (nm == 0) {
+        free(meshes);
+        return cli_usage_error(&cmd, "no mesh given");
     }
     cfg.normalized = normalize;
     // Two meshes with the same name would overwrite each other's outputs.

@@ -35,6 +35,7 @@
 #include "core/png_plot.h"
 #include "core/timer.h"
 #include "train/checkpoint.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/config.h"
 #include "train/dataset.h"
@@ -96,19 +97,6 @@ static int write_incomplete_marker(const char *dir, const char *config_path, Dfm
     return fs_write_atomic(p, text, n > 0 && (size_t)n < sizeof text ? (size_t)n : strlen(text), err);
 }
 
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm train CONFIG.yaml [--set section.key=value ...] [--resume CHECKPOINT | --overwrite]\n"
-            "       dfm train --print-config [CONFIG.yaml] [--set ...]   (print the resolved config and exit)\n\n"
-            "Trains DiffusionNet + the functional-map layer on all ordered pairs of the training shapes.\n"
-            "Outputs go to train.out_dir (default runs/<config name>): config.yaml, init.safetensors,\n"
-            "checkpoint.safetensors, final.safetensors, loss.csv, loss.png; with validation (eval.every > 0)\n"
-            "also best.safetensors, the weights of the lowest validation error; INCOMPLETE while the run\n"
-            "has not finished. A directory that already holds a run is refused unless --resume continues\n"
-            "it or --overwrite replaces it (its run files are removed first; demo_data is kept).\n"
-            "data.dir: \"demo\" generates the procedural demo dataset into <out_dir>/demo_data.\n");
-}
-
 static double peak_rss_mb(void) {
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
@@ -141,41 +129,61 @@ static int save_checkpoint(const char *path, DiffusionNet *net, const Adam *opt,
 
 // ---------------------------------------------------------------- the command
 
+// --set section.key=value, in the order given (later ones win).
+typedef struct SetList {
+    const char *items[256];
+    int n;
+} SetList;
+
+static int add_set(const CliOption *o, const char *value, DfmError *err) {
+    SetList *l = o->target;
+    if (l->n == (int)(sizeof l->items / sizeof l->items[0]))
+        return dfm_error_set(err, "given more than %d times", l->n);
+    l->items[l->n++] = value;
+    return 0;
+}
+
 int cmd_train(int argc, char **argv) {
-    const char *config_path = NULL, *resume = NULL;
+    const char *resume = NULL;
     bool print_only = false, overwrite = false;
-    const char *sets[256];
-    int n_sets = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(argv[i], "--set") && i + 1 < argc) {
-            if (n_sets == 256) {
-                fprintf(stderr, "dfm train: too many --set options\n");
-                return 2;
-            }
-            sets[n_sets++] = argv[++i];
-        } else if (!strncmp(argv[i], "--set=", 6)) {
-            if (n_sets < 256) sets[n_sets++] = argv[i] + 6;
-        } else if (!strcmp(argv[i], "--resume") && i + 1 < argc) {
-            resume = argv[++i];
-        } else if (!strcmp(argv[i], "--print-config")) {
-            print_only = true;
-        } else if (!strcmp(argv[i], "--overwrite")) {
-            overwrite = true;
-        } else if (argv[i][0] == '-' || config_path) {
-            fprintf(stderr, "dfm train: unexpected argument '%s'\n", argv[i]);
-            usage(stderr);
-            return 2;
-        } else {
-            config_path = argv[i];
-        }
-    }
-    if (!config_path && !print_only) {
-        usage(stderr);
-        return 2;
-    }
+    SetList set_list = {.n = 0};
+    const CliOption options[] = {
+        {"set", 0, CLI_CALL, &set_list, "SECTION.KEY=VALUE",
+         "override one config value (repeatable; e.g. --set train.steps=100)", .call = add_set,
+         .what = "section.key=value"},
+        {"resume", 0, CLI_STRING, &resume, "CHECKPOINT",
+         "continue the run in train.out_dir from this checkpoint (its checkpoint.safetensors)",
+         .what = "a checkpoint file"},
+        {"overwrite", 0, CLI_FLAG, &overwrite, NULL,
+         "replace a run already in train.out_dir (its run files are removed first; demo_data is kept)",
+         .what = NULL},
+        {"print-config", 0, CLI_FLAG, &print_only, NULL, "print the resolved config (CONFIG.yaml + --set) and exit",
+         .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "train",
+        .synopsis = "CONFIG.yaml [--set section.key=value ...] [--resume CHECKPOINT | --overwrite]\n"
+                    "       dfm train --print-config [CONFIG.yaml] [--set ...]   (print the resolved config and exit)",
+        .about = "Trains DiffusionNet + the functional-map layer on all ordered pairs of the training shapes.\n"
+                 "Outputs go to train.out_dir (default runs/<config name>): config.yaml, init.safetensors,\n"
+                 "checkpoint.safetensors, final.safetensors, loss.csv, loss.png; with validation (eval.every > 0)\n"
+                 "also best.safetensors, the weights of the lowest validation error; INCOMPLETE while the run\n"
+                 "has not finished. A directory that already holds a run is refused unless --resume continues\n"
+                 "it or --overwrite replaces it.\n"
+                 "data.dir: \"demo\" generates the procedural demo dataset into <out_dir>/demo_data.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 1,
+        .pos_names = "CONFIG.yaml",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    const char *config_path = n_pos ? pos[0] : NULL;
+    if (!config_path && !print_only)
+        return cli_usage_error(&cmd, "no config given (usage: dfm train CONFIG.yaml [options])");
+    const char *const *sets = set_list.items;
+    const int n_sets = set_list.n;
     DfmError err = {0};
     DfmConfig cfg;
     config_defaults(&cfg);

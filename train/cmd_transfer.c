@@ -27,31 +27,9 @@
 #include "geom/mesh_io.h"
 #include "geom/mesh_normalize.h"
 #include "geom/op_cache.h"
+#include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/fsutil.h"
-
-static void usage(FILE *f) {
-    fprintf(f,
-            "usage: dfm transfer SRC TGT (--map MAP | --fmap C) --values FILE [--labels] --out FILE\n"
-            "                    [--cache DIR] [--no-cache]\n"
-            "\n"
-            "Carries per-vertex values from the mesh SRC to the mesh TGT. Text files, one value per line\n"
-            "in vertex order: FILE one line per SRC vertex, the output one line per TGT vertex.\n"
-            "--values FILE  the values on SRC: real numbers, or integers with --labels\n"
-            "--labels   the values are labels (integers, e.g. a segmentation)\n"
-            "--out FILE the values on TGT (labels as integers, real values as %%.17g)\n"
-            "--map MAP  the point map TGT -> SRC: one line per TGT vertex, the SRC vertex (0-based), as\n"
-            "           `dfm match TGT SRC --out MAP` writes it. out[v] = value[MAP[v]].\n"
-            "--fmap C   the functional map SRC -> TGT, as `dfm match TGT SRC --fmap-out C` writes it:\n"
-            "           real values as f_tgt = Phi_tgt C Phi_src^T M_src f_src (Phi the eigenfunctions of\n"
-            "           each mesh, centred and scaled to unit area; M_src its mass), labels by\n"
-            "           transferring each label's indicator and taking the largest at each vertex\n"
-            "--cache DIR  --fmap: operator cache directory for the eigenbases (default: $DFM_CACHE,\n"
-            "           else $XDG_CACHE_HOME/dfm, else ~/.cache/dfm)\n"
-            "--no-cache --fmap: neither read nor write the operator cache\n"
-            "Both maps go the opposite way to the values: a map from `dfm match A B` (A -> B) carries\n"
-            "values from B to A, i.e. `dfm transfer B A`.\n");
-}
 
 // Reads a text file of n_expected values, one per line (blank trailing lines allowed). kind
 // 'l': integer labels into ints; 'r': finite reals into reals; 'm': 0-based vertex ids in
@@ -120,54 +98,53 @@ static int read_normalised(Mesh *m, const char *path, DfmError *err) {
 }
 
 int cmd_transfer(int argc, char **argv) {
-    const char *pos[2] = {NULL, NULL}, *map_path = NULL, *fmap_path = NULL, *values = NULL, *out = NULL,
-               *cache_dir = NULL;
-    int npos = 0;
+    const char *map_path = NULL, *fmap_path = NULL, *values = NULL, *out = NULL, *cache_dir = NULL;
     bool labels = false, no_cache = false;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        bool has_val = i + 1 < argc;
-        const char **dst = !strcmp(a, "--map")      ? &map_path
-                           : !strcmp(a, "--fmap")   ? &fmap_path
-                           : !strcmp(a, "--values") ? &values
-                           : !strcmp(a, "--out")    ? &out
-                           : !strcmp(a, "--cache")  ? &cache_dir
-                                                    : NULL;
-        if (!strcmp(a, "--help") || !strcmp(a, "-h")) {
-            usage(stdout);
-            return 0;
-        } else if (dst) {
-            if (!has_val) {
-                fprintf(stderr, "dfm transfer: %s needs a path\n", a);
-                return 2;
-            }
-            *dst = argv[++i];
-        } else if (!strcmp(a, "--labels")) {
-            labels = true;
-        } else if (!strcmp(a, "--no-cache")) {
-            no_cache = true;
-        } else if (a[0] == '-' && a[1]) {
-            fprintf(stderr, "dfm transfer: unknown option '%s'\n\n", a);
-            usage(stderr);
-            return 2;
-        } else if (npos == 2) {
-            fprintf(stderr, "dfm transfer: too many arguments ('%s'): expected SRC TGT\n", a);
-            return 2;
-        } else {
-            pos[npos++] = a;
-        }
-    }
+    const CliOption options[] = {
+        {"values", 0, CLI_STRING, &values, "FILE", "the values on SRC: real numbers, or integers with --labels",
+         .what = "a path"},
+        {"labels", 0, CLI_FLAG, &labels, NULL, "the values are labels (integers, e.g. a segmentation)", .what = NULL},
+        {"out", 0, CLI_STRING, &out, "FILE", "the values on TGT (labels as integers, real values as %.17g)",
+         .what = "a path"},
+        {"map", 0, CLI_STRING, &map_path, "MAP",
+         "the point map TGT -> SRC: one line per TGT vertex, the SRC vertex (0-based), as\n"
+         "`dfm match TGT SRC --out MAP` writes it. out[v] = value[MAP[v]].",
+         .what = "a path"},
+        {"fmap", 0, CLI_STRING, &fmap_path, "C",
+         "the functional map SRC -> TGT, as `dfm match TGT SRC --fmap-out C` writes it:\n"
+         "real values as f_tgt = Phi_tgt C Phi_src^T M_src f_src (Phi the eigenfunctions of\n"
+         "each mesh, centred and scaled to unit area; M_src its mass), labels by\n"
+         "transferring each label's indicator and taking the largest at each vertex",
+         .what = "a path"},
+        {"cache", 0, CLI_STRING, &cache_dir, "DIR",
+         "--fmap: operator cache directory for the eigenbases (default: $DFM_CACHE,\n"
+         "else $XDG_CACHE_HOME/dfm, else ~/.cache/dfm)",
+         .what = "a directory"},
+        {"no-cache", 0, CLI_FLAG, &no_cache, NULL, "--fmap: neither read nor write the operator cache", .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "transfer",
+        .synopsis = "SRC TGT (--map MAP | --fmap C) --values FILE [--labels] --out FILE\n"
+                    "                    [--cache DIR] [--no-cache]",
+        .about = "Carries per-vertex values from the mesh SRC to the mesh TGT. Text files, one value per line\n"
+                 "in vertex order: FILE one line per SRC vertex, the output one line per TGT vertex.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .notes = "Both maps go the opposite way to the values: a map from `dfm match A B` (A -> B) carries\n"
+                 "values from B to A, i.e. `dfm transfer B A`.",
+        .max_pos = 2,
+        .pos_names = "SRC TGT",
+    };
+    const char *pos[2];
+    int npos, prc = cli_parse(&cmd, argc, argv, pos, &npos);
+    if (prc != CLI_CONTINUE) return prc;
     const char *problem = npos != 2               ? "need the meshes SRC and TGT"
                           : !map_path == !fmap_path ? "give one of --map MAP and --fmap C"
                           : !values               ? "--values FILE is required"
                           : !out                  ? "--out FILE is required"
                           : map_path && (cache_dir || no_cache) ? "--cache and --no-cache go with --fmap"
                                                   : NULL;
-    if (problem) {
-        fprintf(stderr, "dfm transfer: %s\n\n", problem);
-        usage(stderr);
-        return 2;
-    }
+    if (problem) return cli_usage_error(&cmd, "%s", problem);
     {  // Fail before the work if the output cannot be written.
         AtomicFile probe;
         DfmError perr = {0};

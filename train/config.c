@@ -11,6 +11,7 @@
 #include "train/config.h"
 
 #include "core/input_file.h"
+#include "fmap/zoomout_range.h"
 #include "train/loss_terms.h"
 
 #include <cyaml/cyaml.h>
@@ -109,7 +110,7 @@ static const Field BASE_FIELDS[] = {
     STR("train", "out_dir", train.out_dir),
     BOOLF("train", "augment", train.augment),
     ENUM("train", "augment_axis", train.augment_axis, AXIS_NAMES),
-    NUM("eval", "zoomout", K_KRANGE, eval.zoomout_k0, 2, 1024),
+    NUM("eval", "zoomout", K_KRANGE, eval.zoomout_k0, FMAP_ZOOMOUT_K_MIN, FMAP_ZOOMOUT_K_MAX),
     QUIET_NUM("eval", "every", K_INT, eval.every, 0, 1e9),
     QUIET_NUM("eval", "val_pairs", K_INT, eval.val_pairs, 0, 1e9),
 };
@@ -256,7 +257,7 @@ static void describe_allowed(char *buf, size_t n, const Field *f) {
     case K_BOOL: snprintf(buf, n, "true or false"); break;
     case K_STR: snprintf(buf, n, "a string of at most %d bytes", DFM_CFG_STR - 1); break;
     case K_KRANGE:
-        snprintf(buf, n, "\"K0:K1\" with %.0f <= K0 <= K1 <= %.0f, or \"\" for none", f->min, f->max);
+        snprintf(buf, n, "\"%s\", or \"\" for none", FMAP_ZOOMOUT_RANGE_RULE);
         break;
     case K_ENUM: {
         size_t used = (size_t)snprintf(buf, n, "one of ");
@@ -336,16 +337,8 @@ static int field_assign(DfmConfig *cfg, const Field *f, const char *text, char *
             k[0] = k[1] = 0;
             return 0;
         }
-        char a[64];
-        const char *colon = strchr(text, ':');
-        if (!colon || (size_t)(colon - text) >= sizeof a) break;
-        memcpy(a, text, (size_t)(colon - text));
-        a[colon - text] = '\0';
-        long long k0, k1;
-        if (!parse_i64(a, &k0) || !parse_i64(colon + 1, &k1)) break;
-        if (k0 < f->min || k1 > f->max || k0 > k1) break;
-        k[0] = (int)k0;
-        k[1] = (int)k1;
+        DfmError e = {0};
+        if (fmap_zoomout_range_parse(text, &k[0], &k[1], &e)) break;  // the rule of dfm eval and match
         return 0;
     }
     }

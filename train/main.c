@@ -31,6 +31,19 @@ static void usage(FILE *f) {
     fprintf(f, "\nRun 'dfm COMMAND --help' for the options of a command.\n");
 }
 
+// The commands with all their options (each command prints its own from its option table).
+static void full_help(void) {
+    printf("usage: dfm COMMAND [options]\n\ncommands and their options:\n");
+    for (int i = 0; i < N_COMMANDS; i++) {
+        printf("\n  %-11s %s\n", COMMANDS[i].name, COMMANDS[i].summary);
+        fflush(stdout);
+        char *args[] = {(char *)COMMANDS[i].name, "--help-brief", NULL};
+        COMMANDS[i].run(2, args);
+    }
+    printf("\nEvery command also takes -h, --help (what each option does). Exit codes: 0 done,\n"
+           "1 failure (the message says what and where), 2 usage error.\n");
+}
+
 // libgomp reads its wait policy once, when the program loads. Idle OpenMP workers that
 // spin for long (the default: 300,000 spins, milliseconds) fight OpenBLAS and everything else
 // for the cores; on this 2-core machine under load that made the eigensolver 17x slower.
@@ -59,9 +72,13 @@ static void keep_freed_memory(void) {
 int main(int argc, char **argv) {
     ensure_short_omp_spin(argv);
     keep_freed_memory();
-    if (argc < 2 || !strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
-        usage(argc < 2 ? stderr : stdout);
-        return argc < 2 ? 2 : 0;
+    if (argc < 2) {
+        usage(stderr);
+        return 2;
+    }
+    if (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h")) {
+        full_help();
+        return 0;
     }
     for (int i = 0; i < N_COMMANDS; i++)
         if (!strcmp(argv[1], COMMANDS[i].name)) return COMMANDS[i].run(argc - 1, argv + 1);

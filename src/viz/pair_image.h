@@ -39,13 +39,15 @@ int viz_parse_axis(double out[3], const char *s);
 // them and value was parsed into o, 0 when name is not one of them, -1 for a bad value.
 int viz_parse_render_option(VizPairImageOptions *o, const char *name, const char *value);
 
-// Their --help text (indented by two spaces).
-#define VIZ_RENDER_OPTIONS_HELP                                                                    \
-    "  --render-up AXIS     the shapes' up axis: +x, -x, +y (default; FAUST_r), -y (SMAL_r), +z, -z\n" \
-    "  --render-front SIDE  the side the front view looks from: an axis (default +z: FAUST_r's\n"      \
-    "                       people face +z), or auto: per shape, the horizontal axis along which\n"  \
-    "                       it is thinner (animals from the side; for SMAL_r)\n"                      \
-    "  --render-width W     the picture's width in pixels, 800..8000 (default 1200)\n"
+// The help texts and the allowed values of the render options, for the commands' option tables.
+#define VIZ_RENDER_UP_HELP "the shapes' up axis: +x, -x, +y (default; FAUST_r), -y (SMAL_r), +z, -z"
+#define VIZ_RENDER_UP_VALUES "+x, -x, +y, -y, +z or -z"
+#define VIZ_RENDER_FRONT_HELP                                                          \
+    "the side the front view looks from: an axis (default +z: FAUST_r's people\n"     \
+    "face +z), or auto: per shape, the horizontal axis along which it is thinner\n"   \
+    "(animals from the side; for SMAL_r)"
+#define VIZ_RENDER_FRONT_VALUES "+x, -x, +y, -y, +z, -z or auto"
+#define VIZ_RENDER_WIDTH_HELP "the picture's width in pixels, 800..8000 (default 1200)"
 
 // Inputs:  src, tgt meshes (any coordinates: each view is fitted to its mesh's bounding box);
 //          p2p_st (src->nv) the map src → tgt, values in [0, tgt->nv); src_name, tgt_name

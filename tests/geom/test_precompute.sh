@@ -126,9 +126,9 @@ expect_rc() {  # rc, pattern (in stderr), args...
 }
 expect_rc 1 "no_such_mesh.off" "$tmp/no_such_mesh.off" --no-cache
 expect_rc 1 "1 of 2 mesh(es) failed" "$tmp/missing.off" "$mesh" --k 8 --no-cache
-expect_rc 2 "--k 'abc'" "$mesh" --k abc
-expect_rc 2 "--k '0'" "$mesh" --k 0
-expect_rc 2 "needs a value" "$mesh" --k
+expect_rc 2 "--k needs an integer in \[1, 100000\] (got 'abc')" "$mesh" --k abc
+expect_rc 2 "--k needs an integer in \[1, 100000\] (got '0')" "$mesh" --k 0
+expect_rc 2 "--k needs an integer in \[1, 100000\]" "$mesh" --k
 expect_rc 2 "unknown option '--frobnicate'" "$mesh" --frobnicate
 expect_rc 2 "no mesh given" --k 10
 expect_rc 1 "needs more than 100000 vertices" "$mesh" --k 100000 --no-cache
