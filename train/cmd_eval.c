@@ -28,6 +28,7 @@
 #include "train/commands.h"
 #include "train/adapt.h"
 #include "train/config.h"
+#include "train/data_dir.h"
 #include "train/dataset.h"
 #include "train/fsutil.h"
 #include "train/ops_provider.h"
@@ -123,7 +124,9 @@ int cmd_eval(int argc, char **argv) {
     AdaptParams adapt = {0, 0};
     VizPairImageOptions vopt = viz_pair_image_defaults();
     const CliOption options[] = {
-        {"data", 0, CLI_STRING, &data, "DIR", "the dataset (default: the one the checkpoint was trained on)",
+        {"data", 0, CLI_STRING, &data, "DIR",
+         "the dataset (default: the one the checkpoint was trained on; when that directory\n"
+         "is gone, $DFM_DATA/<its name>, see below)",
          .what = "a dataset directory"},
         {"pairs", 0, CLI_CALL, &pc, "FILE", "the pairs: 'src tgt' shape names, one pair a line", .call = choose_pairs,
          .what = "a file of pairs"},
@@ -171,6 +174,7 @@ int cmd_eval(int argc, char **argv) {
                  "Of --pairs, --test, --val and --val-of the last one given counts.",
         .options = options,
         .n_options = (int)(sizeof options / sizeof options[0]),
+        .notes = DATA_DIR_RULE_HELP ".",
         .max_pos = 1,
         .pos_names = "CHECKPOINT",
     };
@@ -214,7 +218,12 @@ int cmd_eval(int argc, char **argv) {
         pipeline_model_free(&model);
         return 2;
     }
-    const char *dir = data ? data : cfg.data.dir;
+    char dir[4096];  // --data, else the checkpoint's data.dir; found by the rule of data_dir.h
+    if (data_dir_resolve(dir, sizeof dir, data ? data : cfg.data.dir, &err) < 0) {
+        fprintf(stderr, "dfm eval: %s\n", err.msg);
+        pipeline_model_free(&model);
+        return 1;
+    }
     char out_dir[4096];
     if (out_dir_arg) {
         snprintf(out_dir, sizeof out_dir, "%s", out_dir_arg);
@@ -246,7 +255,8 @@ int cmd_eval(int argc, char **argv) {
     if (dataset_open(&ds, dir, val ? vcfg.data.train_list : cfg.data.train_list, cfg.data.test_list, &err)) {
         if (!data) {
             DfmError e2 = {0};
-            dfm_error_set(&e2, "%s (the dataset this checkpoint was trained on; pass --data DIR)", err.msg);
+            dfm_error_set(&e2, "%s (the dataset this checkpoint was trained on; pass --data DIR or set DFM_DATA)",
+                          err.msg);
             err = e2;
         }
         goto done;

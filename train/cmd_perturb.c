@@ -8,6 +8,7 @@
 #include "core/timer.h"
 #include "train/cli_args.h"
 #include "train/commands.h"
+#include "train/data_dir.h"
 #include "train/perturb.h"
 
 static int parse_variants(const char *s, bool want[PERTURB_N_KINDS]) {
@@ -91,6 +92,7 @@ int cmd_perturb(int argc, char **argv) {
         .about = about,
         .options = options,
         .n_options = (int)(sizeof options / sizeof options[0]),
+        .notes = "SRC_DIR: " DATA_DIR_RULE_HELP ".",
         .max_pos = 1,
         .pos_names = "SRC_DIR",
     };
@@ -98,7 +100,12 @@ int cmd_perturb(int argc, char **argv) {
     int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
     if (prc != CLI_CONTINUE) return prc;
     if (!n_pos || !out) return cli_usage_error(&cmd, "missing %s", !n_pos ? "SRC_DIR" : "--out DIR");
-    const char *src = pos[0];
+    char src[4096];  // found by the rule of data_dir.h
+    DfmError derr = {0};
+    if (data_dir_resolve(src, sizeof src, pos[0], &derr) < 0) {
+        fprintf(stderr, "dfm perturb: %s\n", derr.msg);
+        return 1;
+    }
     opt.decimate_min = decimate[0], opt.decimate_max = decimate[1];
     opt.aniso_min = aniso[0], opt.aniso_max = aniso[1];
     DfmError err = {0};

@@ -38,6 +38,7 @@
 #include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/config.h"
+#include "train/data_dir.h"
 #include "train/dataset.h"
 #include "train/demo_data.h"
 #include "train/fsutil.h"
@@ -171,6 +172,7 @@ int cmd_train(int argc, char **argv) {
                  "has not finished. A directory that already holds a run is refused unless --resume continues\n"
                  "it or --overwrite replaces it.\n"
                  "data.dir: \"demo\" generates the procedural demo dataset into <out_dir>/demo_data.",
+        .notes = DATA_DIR_RULE_HELP ".",
         .options = options,
         .n_options = (int)(sizeof options / sizeof options[0]),
         .max_pos = 1,
@@ -291,8 +293,9 @@ int cmd_train(int argc, char **argv) {
         if (demo_data_write(demo_dir, &dopt, &err)) goto done;
         snprintf(cfg.data.dir, sizeof cfg.data.dir, "%.500s", demo_dir);
     }
-    char real_dir[PATH_MAX];
-    if (!realpath(cfg.data.dir, real_dir)) {
+    char found_dir[PATH_MAX], real_dir[PATH_MAX];
+    if (data_dir_resolve(found_dir, sizeof found_dir, cfg.data.dir, &err) < 0) goto done;
+    if (!realpath(found_dir, real_dir)) {
         char echo[200];
         snprintf(echo, sizeof echo, "%.*s%s", DFM_ECHO(cfg.data.dir));
         dfm_error_set(&err, "dataset '%s' (data.dir): %s. %s", echo, strerror(errno), DATASET_LAYOUT_HELP);

@@ -30,6 +30,7 @@
 #include "geom/mesh.h"
 #include "geom/mesh_normalize.h"
 #include "geom/operators.h"
+#include "train/data_dir.h"
 #include "train/progress.h"
 
 #define DATASET_NAME_MAX 128
@@ -42,7 +43,7 @@
     "(1-based vertex ids) and optional split lists <dir>/train.txt, <dir>/test.txt. FAUST_r and "    \
     "SMAL_r do not come with dfm: README.md, section \"Data\", says where to download them. Point "  \
     "dfm at a dataset with data.dir in the config, --set data.dir=DIR (dfm train) or --data DIR "     \
-    "(dfm eval); a relative path is taken from the current directory"
+    "(dfm eval); a relative path is taken from the current directory. " DATA_DIR_RULE_HELP
 
 typedef struct Shape {
     char name[DATASET_NAME_MAX];

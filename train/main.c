@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include "train/commands.h"
+#include "train/data_dir.h"
 
 typedef struct Command {
     const char *name;
@@ -41,7 +42,8 @@ static void full_help(void) {
         COMMANDS[i].run(2, args);
     }
     printf("\nEvery command also takes -h, --help (what each option does). Exit codes: 0 done,\n"
-           "1 failure (the message says what and where), 2 usage error.\n");
+           "1 failure (the message says what and where), 2 usage error.\n"
+           "Datasets (FAUST_r, SMAL_r: README.md, section \"Data\"): " DATA_DIR_RULE_HELP ".\n");
 }
 
 // libgomp reads its wait policy once, when the program loads. Idle OpenMP workers that
