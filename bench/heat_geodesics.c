@@ -1,14 +1,16 @@
-// bench/run heat_geodesics [--mesh tr_reg_080] [--sources N] [--runs 3] [--threads 1]
+// bench/run heat_geodesics [--mesh tr_reg_080 | --sphere SUBDIV] [--sources N] [--runs 3] [--threads 1]
 //
-// Heat-method geodesics (geom/heat_geodesics.h) on one normalised FAUST_r mesh, from N sources
+// Heat-method geodesics (geom/heat_geodesics.h) on one normalised FAUST_r mesh (or with
+// --sphere, the unit icosphere of SUBDIV subdivisions, e.g. 4: V = 2562; then also the mean
+// relative error against great-circle distances beyond two mean edge lengths), from N sources
 // (default: every vertex, the evaluation workload), median of --runs runs, with --threads
 // OpenMP threads (default 1, so the figure does not depend on what else runs on the machine).
 // Comparator in the same run: CHOLMOD's own supernodal factorisation of the same two systems
 // (M + tL and L + εM) and cholmod_solve2 on the same blocks of 32 impulse right-hand sides,
 // timing only the two solves (no gradients, no divergence): what a pipeline built on CHOLMOD's
 // solves would spend at least. Last line:
-// "bench heat_geodesics: ms_per_source=… cholmod_solves_ms_per_source=… speedup=… init_ms=…",
-// speedup = comparator / ours.
+// "bench heat_geodesics: ms_per_source=… cholmod_solves_ms_per_source=… speedup=… init_ms=…"
+// (and sphere_rel_error_pct=… with --sphere), speedup = comparator / ours.
 #include <cholmod.h>
 #include <math.h>
 #include <omp.h>
@@ -23,9 +25,38 @@
 #include "geom/laplacian.h"
 #include "geom/mesh_io.h"
 #include "geom/mesh_normalize.h"
+#include "geom/shapes.h"
 #include "bench/bench_util.h"
 
-// Process CPU time (all threads) in ms: with one thread, robust to a shared machine.
+// Mean relative error of dist (ns, nv) against great-circle distances on the unit sphere, over
+// the vertices farther than `excl` from their source (the smoothed source dominates nearer).
+static double sphere_rel_error(const Mesh *m, const double *dist, const int *src, int ns, double excl) {
+    double sum = 0;
+    long cnt = 0;
+    for (int s = 0; s < ns; s++) {
+        const double *p = m->verts + 3 * src[s];
+        for (int v = 0; v < m->nv; v++) {
+            const double *q = m->verts + 3 * v;
+            double cx = p[1] * q[2] - p[2] * q[1], cy = p[2] * q[0] - p[0] * q[2], cz = p[0] * q[1] - p[1] * q[0];
+            double g = atan2(sqrt(cx * cx + cy * cy + cz * cz), p[0] * q[0] + p[1] * q[1] + p[2] * q[2]);
+            if (g < excl) continue;
+            sum += fabs(dist[(size_t)s * m->nv + v] - g) / g;
+            cnt++;
+        }
+    }
+    return cnt ? sum / cnt : 0;
+}
+
+// Mean edge length (each interior edge counted twice).
+static double mean_edge(const Mesh *m) {
+    double sum = 0;
+    for (int f = 0; f < m->nf; f++)
+        for (int c = 0; c < 3; c++) {
+            const double *a = m->verts + 3 * m->faces[3 * f + c], *b = m->verts + 3 * m->faces[3 * f + (c + 1) % 3];
+            sum += sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+        }
+    return sum / (3.0 * m->nf);
+}
 
 
 // Upper-triangle CSC (= CSR rows read as columns) of alpha·L + beta·diag(d).
@@ -52,14 +83,16 @@ static cholmod_sparse *system_matrix(const SparseD *L, double alpha, const doubl
 
 int main(int argc, char **argv) {
     const char *mesh_name = "tr_reg_080";
-    int ns = -1, runs = 3, threads = 1;
+    int ns = -1, runs = 3, threads = 1, sphere = -1;
     for (int a = 1; a < argc; a++) {
         if (!strcmp(argv[a], "--mesh") && a + 1 < argc) mesh_name = argv[++a];
+        else if (!strcmp(argv[a], "--sphere") && a + 1 < argc) sphere = atoi(argv[++a]);
         else if (!strcmp(argv[a], "--sources") && a + 1 < argc) ns = atoi(argv[++a]);
         else if (!strcmp(argv[a], "--runs") && a + 1 < argc) runs = atoi(argv[++a]);
         else if (!strcmp(argv[a], "--threads") && a + 1 < argc) threads = atoi(argv[++a]);
         else {
-            fprintf(stderr, "usage: bench/run heat_geodesics [--mesh NAME] [--sources N] [--runs R] [--threads T]\n");
+            fprintf(stderr, "usage: bench/run heat_geodesics [--mesh NAME | --sphere SUBDIV] [--sources N] [--runs R] "
+                            "[--threads T]\n");
             return 2;
         }
     }
@@ -71,7 +104,15 @@ int main(int argc, char **argv) {
     snprintf(path, sizeof path, "%s/FAUST_r/off/%s.off", data && *data ? data : "../shared/data", mesh_name);
     Mesh m = {0};
     DfmError err = {0};
-    if (mesh_read(path, &m, &err) || mesh_normalize(&m, NULL, &err)) {
+    char sphere_name[64];
+    if (sphere >= 0) {
+        if (sphere > 6 || shapes_icosphere(&m, sphere, 1.0, &err)) {
+            fprintf(stderr, "bench heat_geodesics: --sphere %d: %s\n", sphere, sphere > 6 ? "at most 6" : err.msg);
+            return 1;
+        }
+        snprintf(sphere_name, sizeof sphere_name, "the unit icosphere (%d subdivisions)", sphere);
+        mesh_name = sphere_name;
+    } else if (mesh_read(path, &m, &err) || mesh_normalize(&m, NULL, &err)) {
         fprintf(stderr, "bench heat_geodesics: %s\n", err.msg);
         return 1;
     }
@@ -160,9 +201,15 @@ int main(int argc, char **argv) {
     printf("  comparator: CHOLMOD %s, 2 solves  wall %8.1f ms (%.4f ms/source), CPU %8.1f ms (%.4f ms/source)\n",
            super ? "supernodal" : "simplicial", mc, mc / ns, cc, cc / ns);
     printf("  ours (full pipeline) vs CHOLMOD's two solves alone: %.2fx (wall), %.2fx (CPU)\n", mc / mo, cc / co);
+    char extra[64] = "";
+    if (sphere >= 0) {
+        double e = sphere_rel_error(&m, dist, src, ns, 2 * mean_edge(&m));
+        printf("  mean relative error against great-circle distances beyond 2h: %.4f%%\n", 100 * e);
+        snprintf(extra, sizeof extra, " sphere_rel_error_pct=%.4f", 100 * e);
+    }
     printf("bench heat_geodesics: ms_per_source=%.4f cholmod_solves_ms_per_source=%.4f speedup=%.3f "
-           "cpu_ms_per_source=%.4f cholmod_cpu_ms_per_source=%.4f cpu_speedup=%.3f init_ms=%.1f\n",
-           mo / ns, mc / ns, mc / mo, co / ns, cc / ns, cc / co, mi);
+           "cpu_ms_per_source=%.4f cholmod_cpu_ms_per_source=%.4f cpu_speedup=%.3f init_ms=%.1f%s\n",
+           mo / ns, mc / ns, mc / mo, co / ns, cc / ns, cc / co, mi, extra);
     free(t_init);
     free(t_ours);
     free(t_chol);

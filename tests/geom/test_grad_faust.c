@@ -1,8 +1,8 @@
 // DiffusionNet operators on real FAUST_r shapes (normalised to unit area): frames orthonormal
 // and right-handed, gradient rows annihilate constants, the gradient of a linear function
 // matches its tangential projection (up to curvature and the regulariser), magnitudes are
-// invariant to a rigid motion. (The time of normals + frames + gradX/gradY is printed only:
-// speed is measured by bench/run operators, not asserted by tests on a shared machine.)
+// invariant to a rigid motion. (The time of normals + frames + gradX/gradY is measured by
+// bench/run operators, its "frames + grad" stage.)
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -14,7 +14,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <time.h>
 #include "geom/frames.h"
 #include "geom/grad_ops.h"
 #include "geom/mesh_io.h"
@@ -28,25 +27,15 @@ static const char *g_data;
 typedef struct Built {
     double *frames;
     SparseD gx, gy;
-    double ms;
 } Built;
-
-// Thread CPU time in ms: the build is single-threaded, and CPU time is robust to a shared machine.
-static double cpu_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 static void build(Built *b, const Mesh *m) {
     DfmError err = {0};
-    double t0 = cpu_ms();
     double *nrm = malloc(sizeof(double) * 3 * m->nv);
     b->frames = malloc(sizeof(double) * 9 * m->nv);
     assert_int_equal(geom_vertex_normals(nrm, m, NULL, &err), 0);
     geom_tangent_frames(b->frames, nrm, m->nv);
     assert_int_equal(geom_grad_operators(&b->gx, &b->gy, m, b->frames, &err), 0);
-    b->ms = cpu_ms() - t0;
     free(nrm);
 }
 
@@ -86,12 +75,7 @@ static void test_faust_operators(void **state) {
     if (mesh_read(p, &m, &err)) fail_msg("%s", err.msg);
     assert_int_equal(mesh_normalize(&m, NULL, &err), 0);
     Built b;
-    double best = 1e9;
-    for (int r = 0; r < 5; r++) {  // best of 5: the machine is shared
-        build(&b, &m);
-        best = fmin(best, b.ms);
-        if (r < 4) built_free(&b);
-    }
+    build(&b, &m);
     int nv = m.nv;
     for (int v = 0; v < nv; v++) {
         const double *x = b.frames + 9 * v, *y = x + 3, *n = x + 6;
@@ -137,9 +121,9 @@ static void test_faust_operators(void **state) {
     sparse_matvec(&b2.gx, f, hx);  // f as a vertex function (carried along with the vertices)
     sparse_matvec(&b2.gy, f, hy);
     for (int v = 0; v < nv; v++) worst = fmax(worst, fabs(hypot(gx[v], gy[v]) - hypot(hx[v], hy[v])));
-    print_message("tr_reg_000 V=%d: normals+frames+grad %.2f ms CPU (best of 5); linear-function gradient mean rel "
-                  "error %.2f%% (unit area), %.2f%% (x10); rigid-motion magnitude change %.2g\n",
-                  nv, best, 100 * rel, 100 * rel10, worst);
+    print_message("tr_reg_000 V=%d: linear-function gradient mean rel error %.2f%% (unit area), %.2f%% (x10); "
+                  "rigid-motion magnitude change %.2g\n",
+                  nv, 100 * rel, 100 * rel10, worst);
     assert_true(rel < 0.08);
     assert_true(rel10 < rel);
     assert_true(worst < 1e-9);

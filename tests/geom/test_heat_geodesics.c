@@ -17,7 +17,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/timer.h"
 #include "geom/heat_geodesics.h"
 #include "geom/laplacian.h"
 #include "geom/shapes.h"
@@ -328,29 +327,25 @@ static void test_errors(void **state) {
     mesh_free(&m);
 }
 
-// All vertices as sources on the 5k sphere (the evaluation workload: every ground-truth point).
-static void test_speed_many_sources(void **state) {
+// Many sources in one call (the evaluation workload: every ground-truth point) on the 5k
+// sphere: 200 sources spread over the vertices, in several blocks of right-hand sides, as
+// accurate as a few. (The all-sources workload is timed by bench/run heat_geodesics --sphere.)
+static void test_many_sources(void **state) {
     (void)state;
     Mesh m = {0};
-    int san = getenv("DFM_SANITIZER") != NULL;
-    geodesic_sphere(&m, san ? 10 : 22);
-    double t0 = dfm_now_ms();
+    geodesic_sphere(&m, 22);
     Ops o;
     ops_init(&o, &m);
-    double t1 = dfm_now_ms();
-    int ns = m.nv;
-    int *src = malloc(sizeof(int) * ns);
-    for (int s = 0; s < ns; s++) src[s] = s;
-    double *dist = malloc(sizeof(double) * (size_t)ns * m.nv);
+    enum { NS = 200 };
+    int src[NS];
+    for (int s = 0; s < NS; s++) src[s] = (int)(((long)s * m.nv) / NS);
+    double *dist = malloc(sizeof(double) * (size_t)NS * m.nv);
     DfmError err = {0};
-    assert_int_equal(heat_geodesics_distances(o.hg, src, ns, dist, &err), 0);
-    double t2 = dfm_now_ms();
-    double e = mean_rel_error(dist, src, ns, m.nv, 2 * mean_edge(&m), great_circle, &m, NULL);
-    print_message("all %d sources: init %.1f ms, distances %.1f ms (%.3f ms/source), mean rel error %.4f%%\n", ns,
-                  t1 - t0, t2 - t1, (t2 - t1) / ns, 100 * e);
+    assert_int_equal(heat_geodesics_distances(o.hg, src, NS, dist, &err), 0);
+    double e = mean_rel_error(dist, src, NS, m.nv, 2 * mean_edge(&m), great_circle, &m, NULL);
+    print_message("%d sources on the sphere (V = %d): mean rel error %.4f%%\n", NS, m.nv, 100 * e);
     assert_true(e <= 0.02);
-    // Printed only: speed is measured by bench/run heat_geodesics, not asserted on a shared machine.
-    free(src);
+    for (int s = 0; s < NS; s++) assert_true(dist[(size_t)s * m.nv + src[s]] == 0.0);
     free(dist);
     ops_free(&o);
     mesh_free(&m);
@@ -360,7 +355,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_sphere_accuracy),    cmocka_unit_test(test_plane_accuracy),
         cmocka_unit_test(test_blocks_and_scale),   cmocka_unit_test(test_components),
-        cmocka_unit_test(test_errors),             cmocka_unit_test(test_speed_many_sources),
+        cmocka_unit_test(test_errors),             cmocka_unit_test(test_many_sources),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,7 +1,7 @@
 // Heat geodesics on a real FAUST_r shape (normalised to unit area): bounded by the chord
 // (Euclidean distance, a lower bound of any surface path) and by Dijkstra on the edge graph
-// (an upper bound of the geodesic up to the heat method's error), nearly symmetric, and fast
-// for the evaluation workload (every ground-truth vertex as a source).
+// (an upper bound of the geodesic up to the heat method's error), nearly symmetric, zero at the
+// source. (The evaluation workload, every vertex a source, is timed by bench/run heat_geodesics.)
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -13,7 +13,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "core/timer.h"
 #include "geom/heat_geodesics.h"
 #include "geom/laplacian.h"
 #include "geom/mesh_io.h"
@@ -131,6 +130,7 @@ static void test_bounds_and_symmetry(void **state) {
             double chord = sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
             double dv = d[(size_t)s * m.nv + v];
             assert_true(isfinite(dv) && dv >= 0);
+            if (v == src[s]) assert_true(dv == 0.0);
             if (chord < 0.05) continue;  // a few edge lengths (h ≈ 0.02)
             below_chord = fmax(below_chord, (chord - dv) / chord);
             if (chord - dv > 0.02 * chord) n_short++;
@@ -163,42 +163,10 @@ static void test_bounds_and_symmetry(void **state) {
     mesh_free(&m);
 }
 
-// The evaluation workload: distances from every vertex of a target shape.
-static void test_speed_all_sources(void **state) {
-    (void)state;
-    Mesh m = {0};
-    load_mesh(&m, "tr_reg_080.off");
-    int san = getenv("DFM_SANITIZER") != NULL;
-    DfmError err = {0};
-    SparseD L = {0};
-    double *mass = malloc(sizeof(double) * m.nv);
-    assert_int_equal(geom_cotan_laplacian(&m, &L, mass, &err), 0);
-    double t0 = dfm_now_ms();
-    HeatGeodesics *hg = heat_geodesics_init(&m, &L, mass, &err);
-    assert_non_null(hg);
-    double t1 = dfm_now_ms();
-    int ns = san ? 256 : m.nv;
-    int *src = malloc(sizeof(int) * ns);
-    for (int s = 0; s < ns; s++) src[s] = s;
-    double *d = malloc(sizeof(double) * (size_t)ns * m.nv);
-    assert_int_equal(heat_geodesics_distances(hg, src, ns, d, &err), 0);
-    double t2 = dfm_now_ms();
-    print_message("FAUST tr_reg_080: init %.1f ms, %d sources %.0f ms (%.3f ms per source)\n", t1 - t0, ns, t2 - t1,
-                  (t2 - t1) / ns);
-    for (int s = 0; s < ns; s += 97) assert_true(d[(size_t)s * m.nv + s] == 0.0);
-    free(src);
-    free(d);
-    free(mass);
-    sparse_free(&L);
-    heat_geodesics_free(hg);
-    mesh_free(&m);
-}
-
 int main(void) {
     g_data = test_data_dir_or_skip();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_bounds_and_symmetry),
-        cmocka_unit_test(test_speed_all_sources),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
