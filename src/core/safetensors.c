@@ -436,6 +436,11 @@ int st_parse(StFile *f, const uint8_t *bytes, size_t size, const char *name, Dfm
     return parse_owned(f, copy, size, name, err);
 }
 
+int st_parse_owned(StFile *f, uint8_t *bytes, size_t size, const char *name, DfmError *err) {
+    memset(f, 0, sizeof *f);
+    return parse_owned(f, bytes, size, name, err);
+}
+
 int st_read(StFile *f, const char *path, DfmError *err) {
     memset(f, 0, sizeof *f);
     size_t size = 0;

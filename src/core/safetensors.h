@@ -61,6 +61,8 @@ typedef struct StFile {
 int st_read(StFile *f, const char *path, DfmError *err);
 // Same for bytes in memory (copied); name is used in messages.
 int st_parse(StFile *f, const uint8_t *bytes, size_t size, const char *name, DfmError *err);
+// Same, taking ownership of bytes (malloc'd; freed by st_free, or here on failure).
+int st_parse_owned(StFile *f, uint8_t *bytes, size_t size, const char *name, DfmError *err);
 void st_free(StFile *f);
 const StTensor *st_find(const StFile *f, const char *name);
 const void *st_tensor_data(const StFile *f, const StTensor *t);

@@ -18,6 +18,12 @@
 // a change of it invalidates old files.
 #define EIG_TOL_IN_KEY 1e-10
 
+// The version of the key's recipe (not of the file format: the key also names an eigenbasis
+// in functional-map files, which a new container must not invalidate).
+#define OP_CACHE_KEY_VERSION 1u
+
+#define OP_CACHE_FILE_SUFFIX ".ops.safetensors"
+
 void op_cache_default_config(OpCacheConfig *cfg) {
     memset(cfg, 0, sizeof *cfg);
     cfg->enabled = 1;
@@ -53,7 +59,7 @@ uint64_t op_cache_key(const Mesh *m, int k, int normalized) {
     dfm_hasher_init(&h, 0x64666d6f70736b31ull);
     static const char tag[] = "dfm operators";
     dfm_hasher_update(&h, tag, sizeof tag);
-    dfm_hasher_u64(&h, OP_CACHE_FORMAT_VERSION);
+    dfm_hasher_u64(&h, OP_CACHE_KEY_VERSION);
     dfm_hasher_u64(&h, (uint64_t)m->nv);
     dfm_hasher_u64(&h, (uint64_t)m->nf);
     dfm_hasher_update(&h, m->verts, sizeof(double) * 3 * (size_t)m->nv);
@@ -68,7 +74,7 @@ uint64_t op_cache_key(const Mesh *m, int k, int normalized) {
 int op_cache_path(const OpCacheConfig *cfg, const Mesh *m, int k, char *buf, size_t n, DfmError *err) {
     char dir[4096];
     if (op_cache_dir(cfg, dir, sizeof dir, err)) return -1;
-    int w = snprintf(buf, n, "%s/%016" PRIx64 ".dfmops", dir, op_cache_key(m, k, cfg ? cfg->normalized : 1));
+    int w = snprintf(buf, n, "%s/%016" PRIx64 OP_CACHE_FILE_SUFFIX, dir, op_cache_key(m, k, cfg ? cfg->normalized : 1));
     if (w < 0 || (size_t)w >= n) return dfm_error_set(err, "operator cache: path too long");
     return 0;
 }
@@ -114,7 +120,7 @@ int op_cache_load_or_build(const OpCacheConfig *cfg_in, const Mesh *m, int k, Op
         return geom_operators_build(m, k, out, err);
     }
     uint64_t key = op_cache_key(m, k, cfg->normalized);
-    snprintf(path, sizeof path, "%s/%016" PRIx64 ".dfmops", dir, key);
+    snprintf(path, sizeof path, "%s/%016" PRIx64 OP_CACHE_FILE_SUFFIX, dir, key);
     OpCacheStatus st = OP_CACHE_MISS;
     struct stat sb;
     if (stat(path, &sb) == 0 && !S_ISREG(sb.st_mode)) {

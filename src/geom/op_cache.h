@@ -6,21 +6,25 @@
 // Disabled entirely (no read, no write) with cfg->enabled = 0 (--no-cache).
 //
 // Key: a 64-bit hash (core/hash.h) of the vertex coordinates (bit patterns) and faces of the
-// mesh as given, K, the caller's normalisation flag, the file format version and the build
-// parameters that change the result (eigen tolerance, gradient regulariser). The file is
-// "<dir>/<key as 16 hex digits>.dfmops".
+// mesh as given, K, the caller's normalisation flag, the key version and the build parameters
+// that change the result (eigen tolerance, gradient regulariser). The file is
+// "<dir>/<key as 16 hex digits>.ops.safetensors". (The key also names an eigenbasis in
+// functional-map files, fmap/fmap_file.h; it does not change with the file format.)
 //
-// File layout (native little-endian; 128-byte header, then the payload):
-//   magic "DFMOPS\r\n", u32 format version, u32 header size, u32 byte-order mark 0x01020304,
-//   u32 flags (bit 0: normalised), u64 key, i64 V, F, K, nnz(L), nnz(gradX), nnz(gradY),
-//   u64 payload size, u64 payload hash, zero padding, u64 hash of the header's first 120 bytes;
-//   payload: area, mass (V), L (rowptr (V+1) i32, colind i32, val f64), evals (K),
-//   evecs (V, K), frames (V, 9), gradX (rowptr, colind, val), gradY (same).
-// A file is used only when every check passes: size, magic, version, byte order, header hash,
-// key, V/F/K equal to the request, payload size equal to what the counts imply, payload hash,
-// and well-formed CSR arrays. Otherwise a warning names the file and the failed check and the
-// operators are rebuilt and the file rewritten. A hit returns exactly the bytes that were
-// stored, so it is bit-identical to the build that wrote it (and the build is deterministic).
+// File: a safetensors file (core/safetensors.h, the container of the checkpoints), with the
+// dfm.checksum entry over all its bytes. Metadata: format "dfm operators", format_version
+// (OP_CACHE_FORMAT_VERSION), key (16 hex digits), nv, nf, k, normalized (0 or 1). Tensors, in
+// this order: area F64 (1), mass F64 (V), L.rowptr I32 (V+1), L.colind I32 (nnz), L.val F64
+// (nnz), evals F64 (K), evecs F64 (V, K), frames F64 (V, 9), gradX.rowptr / .colind / .val and
+// gradY.rowptr / .colind / .val as L's.
+// A file is used only when every check passes: the safetensors layout and checksum (present),
+// the format name and version, the key, V/F/K equal to the request, every tensor with its dtype
+// and the shape the counts imply, and well-formed CSR arrays. Otherwise a warning names the
+// file and the failed check and the operators are rebuilt and the file rewritten. Files of the
+// format before it (version 1, "<key>.dfmops", a binary header) are not read: the new name
+// makes them stale files that nothing opens (delete them), and one under the new name is
+// refused as the old format and rebuilt. A hit returns exactly the bytes that were stored, so it
+// is bit-identical to the build that wrote it (and the build is deterministic).
 //
 // Writes are atomic: a uniquely named temporary file in the same directory, renamed over the
 // final name; two processes racing on one mesh both write complete files and the last rename
@@ -38,7 +42,7 @@
 #include "geom/mesh.h"
 #include "geom/operators.h"
 
-#define OP_CACHE_FORMAT_VERSION 1u
+#define OP_CACHE_FORMAT_VERSION 2u  // of the file; 1 was the binary .dfmops format
 
 typedef struct OpCacheConfig {
     const char *dir;  // NULL or "": the default directory described above
@@ -69,7 +73,7 @@ int op_cache_dir(const OpCacheConfig *cfg, char *buf, size_t n, DfmError *err);
 // The key of (mesh, K, normalised flag).
 uint64_t op_cache_key(const Mesh *m, int k, int normalized);
 
-// "<dir>/<key>.dfmops" for this request. Returns 0 or -1 with err set.
+// "<dir>/<key>.ops.safetensors" for this request. Returns 0 or -1 with err set.
 int op_cache_path(const OpCacheConfig *cfg, const Mesh *m, int k, char *buf, size_t n, DfmError *err);
 
 // Loads the operators of m with K eigenpairs from the cache, or builds (geom_operators_build)
@@ -88,9 +92,9 @@ int op_cache_write_file(const char *path, uint64_t key, int nf, int normalized, 
 // with err naming the file and the failed check (out zeroed).
 // A FIFO, directory or device at path is refused (without blocking) as not a regular file.
 int op_cache_read_file(const char *path, uint64_t key, int nv, int nf, int k, Operators *out, DfmError *err);
-// The same from an open stream of size bytes positioned at its start (name for messages);
-// f is not closed. Used by op_cache_read_file and the fuzz target.
-int op_cache_read_stream(FILE *f, int64_t size, const char *name, uint64_t key, int nv, int nf, int k, Operators *out,
-                         DfmError *err);
+// The same on the file's bytes in memory (size bytes; path names them in messages). Used by
+// op_cache_read_file's checks and by the fuzz target.
+int op_cache_read_bytes(const uint8_t *bytes, size_t size, const char *path, uint64_t key, int nv, int nf, int k,
+                        Operators *out, DfmError *err);
 
 #endif

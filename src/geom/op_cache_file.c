@@ -1,4 +1,5 @@
-// The operator cache's file format (layout in op_cache.h): writing and reading with every
+// The operator cache's file format (layout in op_cache.h): a safetensors file (core/safetensors.h,
+// the checkpoints' container) with the request in its metadata; writing, and reading with every
 // check. Separate from the caching policy (op_cache.c) so the reader can be fuzzed alone.
 #include "geom/op_cache.h"
 
@@ -10,16 +11,15 @@
 
 #include "core/atomic_file.h"
 #include "core/csr.h"
-#include "core/hash.h"
 #include "core/input_file.h"
+#include "core/safetensors.h"
 #include "geom/sparse.h"
 
-#define HDR_SIZE 128
-#define MAGIC "DFMOPS\r\n"
-#define BOM 0x01020304u
+#define FORMAT_NAME "dfm operators"
+#define OLD_MAGIC "DFMOPS\r\n"  // the format of version 1 (a binary header), no longer read
 
-// Frees what op_cache_read_stream allocated and zeroes out (geom_operators_free without
-// linking the operator builder).
+// Frees what the reader allocated and zeroes out (geom_operators_free without linking the
+// operator builder).
 static void free_read(Operators *o) {
     free(o->mass);
     free(o->evals);
@@ -31,198 +31,195 @@ static void free_read(Operators *o) {
     memset(o, 0, sizeof *o);
 }
 
-// ---- payload: the arrays in file order ----
+// ---- the tensors, in file order ----
 
-typedef struct Chunk {
-    void *p;
-    size_t bytes;
-} Chunk;
+typedef struct Array {
+    const char *name;
+    StDtype dtype;
+    int ndim;
+    int64_t shape[2];
+    void **data;  // where the array lives in an Operators
+} Array;
 
-// Fills ch (at most 15 entries) for ops; returns the count.
-static int payload_chunks(const Operators *o, Chunk *ch) {
-    size_t v = (size_t)o->nv, k = (size_t)o->k;
+// The 14 arrays of o (n_arrays = 14), with the shapes o's counts give.
+enum { N_ARRAYS = 14 };
+static void arrays_of(Operators *o, Array *a) {
+    int64_t v = o->nv, k = o->k;
     int n = 0;
-    ch[n++] = (Chunk){(void *)&o->area, sizeof(double)};
-    ch[n++] = (Chunk){o->mass, sizeof(double) * v};
-    ch[n++] = (Chunk){o->L.rowptr, sizeof(int) * (v + 1)};
-    ch[n++] = (Chunk){o->L.colind, sizeof(int) * (size_t)o->L.nnz};
-    ch[n++] = (Chunk){o->L.val, sizeof(double) * (size_t)o->L.nnz};
-    ch[n++] = (Chunk){o->evals, sizeof(double) * k};
-    ch[n++] = (Chunk){o->evecs, sizeof(double) * v * k};
-    ch[n++] = (Chunk){o->frames, sizeof(double) * 9 * v};
-    const SparseD *g[2] = {&o->gradX, &o->gradY};
+    a[n++] = (Array){"area", ST_F64, 1, {1, 0}, NULL};  // a scalar: data set by the caller
+    a[n++] = (Array){"mass", ST_F64, 1, {v, 0}, (void **)&o->mass};
+    a[n++] = (Array){"L.rowptr", ST_I32, 1, {v + 1, 0}, (void **)&o->L.rowptr};
+    a[n++] = (Array){"L.colind", ST_I32, 1, {o->L.nnz, 0}, (void **)&o->L.colind};
+    a[n++] = (Array){"L.val", ST_F64, 1, {o->L.nnz, 0}, (void **)&o->L.val};
+    a[n++] = (Array){"evals", ST_F64, 1, {k, 0}, (void **)&o->evals};
+    a[n++] = (Array){"evecs", ST_F64, 2, {v, k}, (void **)&o->evecs};
+    a[n++] = (Array){"frames", ST_F64, 2, {v, 9}, (void **)&o->frames};
+    SparseD *g[2] = {&o->gradX, &o->gradY};
+    const char *gn[2][3] = {{"gradX.rowptr", "gradX.colind", "gradX.val"}, {"gradY.rowptr", "gradY.colind", "gradY.val"}};
     for (int i = 0; i < 2; i++) {
-        ch[n++] = (Chunk){g[i]->rowptr, sizeof(int) * (v + 1)};
-        ch[n++] = (Chunk){g[i]->colind, sizeof(int) * (size_t)g[i]->nnz};
-        ch[n++] = (Chunk){g[i]->val, sizeof(double) * (size_t)g[i]->nnz};
+        a[n++] = (Array){gn[i][0], ST_I32, 1, {v + 1, 0}, (void **)&g[i]->rowptr};
+        a[n++] = (Array){gn[i][1], ST_I32, 1, {g[i]->nnz, 0}, (void **)&g[i]->colind};
+        a[n++] = (Array){gn[i][2], ST_F64, 1, {g[i]->nnz, 0}, (void **)&g[i]->val};
     }
-    return n;
-}
-
-static void put32(unsigned char *h, int off, uint32_t v) { memcpy(h + off, &v, 4); }
-static void put64(unsigned char *h, int off, uint64_t v) { memcpy(h + off, &v, 8); }
-static uint32_t get32(const unsigned char *h, int off) {
-    uint32_t v;
-    memcpy(&v, h + off, 4);
-    return v;
-}
-static uint64_t get64(const unsigned char *h, int off) {
-    uint64_t v;
-    memcpy(&v, h + off, 8);
-    return v;
 }
 
 int op_cache_write_file(const char *path, uint64_t key, int nf, int normalized, const Operators *ops, DfmError *err) {
-    Chunk ch[16] = {{0}};
-    int nch = payload_chunks(ops, ch);
-    DfmHasher hs;
-    dfm_hasher_init(&hs, key);
-    uint64_t psize = 0;
-    for (int i = 0; i < nch; i++) {
-        dfm_hasher_update(&hs, ch[i].p, ch[i].bytes);
-        psize += ch[i].bytes;
-    }
-    unsigned char h[HDR_SIZE];
-    memset(h, 0, sizeof h);
-    memcpy(h, MAGIC, 8);
-    put32(h, 8, OP_CACHE_FORMAT_VERSION);
-    put32(h, 12, HDR_SIZE);
-    put32(h, 16, BOM);
-    put32(h, 20, normalized ? 1u : 0u);
-    put64(h, 24, key);
-    put64(h, 32, (uint64_t)ops->nv);
-    put64(h, 40, (uint64_t)nf);
-    put64(h, 48, (uint64_t)ops->k);
-    put64(h, 56, (uint64_t)ops->L.nnz);
-    put64(h, 64, (uint64_t)ops->gradX.nnz);
-    put64(h, 72, (uint64_t)ops->gradY.nnz);
-    put64(h, 80, psize);
-    put64(h, 88, dfm_hasher_final(&hs));
-    put64(h, 120, dfm_hash64(h, 120, 0));
-
+    Operators view = *ops;  // arrays_of takes the addresses of its members
+    Array a[N_ARRAYS];
+    arrays_of(&view, a);
+    StWriter w;
+    st_writer_init(&w);
+    for (int i = 0; i < N_ARRAYS; i++)
+        st_writer_add(&w, a[i].name, a[i].dtype, a[i].ndim, a[i].shape, i == 0 ? (const void *)&ops->area : *a[i].data);
+    char buf[64];
+    st_writer_meta(&w, "format", FORMAT_NAME);
+    snprintf(buf, sizeof buf, "%u", OP_CACHE_FORMAT_VERSION);
+    st_writer_meta(&w, "format_version", buf);
+    snprintf(buf, sizeof buf, "%016" PRIx64, key);
+    st_writer_meta(&w, "key", buf);
+    snprintf(buf, sizeof buf, "%d", ops->nv);
+    st_writer_meta(&w, "nv", buf);
+    snprintf(buf, sizeof buf, "%d", nf);
+    st_writer_meta(&w, "nf", buf);
+    snprintf(buf, sizeof buf, "%d", ops->k);
+    st_writer_meta(&w, "k", buf);
+    st_writer_meta(&w, "normalized", normalized ? "1" : "0");
+    size_t size = 0;
+    uint8_t *bytes = w.oom ? NULL : st_writer_serialize(&w, &size);  // adds the dfm.checksum entry
+    st_writer_free(&w);
+    if (!bytes) return dfm_error_set(err, "%s: out of memory while serialising the operators", path);
     // Concurrent runs may write the same cache file: the atomic file's unique temporary
     // name keeps their writes apart, and the last rename wins with a complete file.
     AtomicFile af;
-    if (atomic_file_open(&af, path, "wb", err)) return -1;
-    int ok = fwrite(h, 1, HDR_SIZE, af.f) == HDR_SIZE;
-    for (int i = 0; ok && i < nch; i++)
-        if (ch[i].bytes) ok = fwrite(ch[i].p, 1, ch[i].bytes, af.f) == ch[i].bytes;
-    if (!ok) {
+    int rc = atomic_file_open(&af, path, "wb", err);
+    if (!rc && fwrite(bytes, 1, size, af.f) != size) {
         atomic_file_abort(&af);  // keeps errno from the failed fwrite
-        return dfm_error_set(err, "%s: write failed: %s", path, strerror(errno));
+        rc = dfm_error_set(err, "%s: write failed: %s", path, strerror(errno));
+    } else if (!rc) {
+        rc = atomic_file_commit(&af, err);
     }
-    return atomic_file_commit(&af, err);
+    free(bytes);
+    return rc;
 }
 
-static int alloc_csr(SparseD *s, int n, int64_t nnz) {
-    s->rows = s->cols = n;
-    s->nnz = (int)nnz;
-    s->rowptr = malloc(sizeof(int) * ((size_t)n + 1));
-    s->colind = malloc(sizeof(int) * (size_t)(nnz ? nnz : 1));
-    s->val = malloc(sizeof(double) * (size_t)(nnz ? nnz : 1));
-    return s->rowptr && s->colind && s->val ? 0 : -1;
+// A metadata value as a non-negative integer; -1 when absent or not one.
+static int64_t meta_int(const StFile *f, const char *key) {
+    const char *s = st_meta_get(f, key);
+    if (!s || !*s || strlen(s) > 18) return -1;
+    int64_t v = 0;
+    for (; *s; s++) {
+        if (*s < '0' || *s > '9') return -1;
+        v = 10 * v + (*s - '0');
+    }
+    return v;
+}
+
+// The checks of the request and the copy into out, on a parsed file.
+static int from_parsed(const StFile *f, const char *path, uint64_t key, int nv, int nf, int k, Operators *out,
+                       DfmError *err) {
+    const char *fmt = st_meta_get(f, "format");
+    if (!fmt || strcmp(fmt, FORMAT_NAME))
+        return dfm_error_set(err, "%s: not a dfm operator cache file (metadata format = '%.40s')", path, fmt ? fmt : "");
+    if (!f->checksum_verified) return dfm_error_set(err, "%s: no %s entry (not written by dfm)", path, ST_CHECKSUM_KEY);
+    int64_t version = meta_int(f, "format_version");
+    if (version != OP_CACHE_FORMAT_VERSION)
+        return dfm_error_set(err, "%s: format version %lld, this dfm reads version %u", path, (long long)version,
+                             OP_CACHE_FORMAT_VERSION);
+    char want_key[17];
+    snprintf(want_key, sizeof want_key, "%016" PRIx64, key);
+    const char *fkey = st_meta_get(f, "key");
+    if (!fkey || strcmp(fkey, want_key))
+        return dfm_error_set(err, "%s: key %.16s differs from the requested %s (wrong file)", path, fkey ? fkey : "-",
+                             want_key);
+    int64_t fnv = meta_int(f, "nv"), fnf = meta_int(f, "nf"), fk = meta_int(f, "k");
+    if (fnv != nv || fnf != nf || fk != k)
+        return dfm_error_set(err, "%s: holds V=%lld F=%lld K=%lld, requested V=%d F=%d K=%d", path, (long long)fnv,
+                             (long long)fnf, (long long)fk, nv, nf, k);
+    // The non-zero counts from the column arrays; every shape then follows from V, K and them.
+    const char *cols[3] = {"L.colind", "gradX.colind", "gradY.colind"};
+    int64_t nnz[3];
+    for (int m = 0; m < 3; m++) {
+        const StTensor *t = st_find(f, cols[m]);
+        nnz[m] = t && t->ndim == 1 ? t->shape[0] : -1;
+        if (nnz[m] < 0 || nnz[m] > (int64_t)nv * nv || nnz[m] > INT32_MAX)
+            return dfm_error_set(err, "%s: tensor %s missing or of an implausible size", path, cols[m]);
+    }
+    if (f->n_tensors != N_ARRAYS)
+        return dfm_error_set(err, "%s: %d tensors, an operator cache file has %d", path, f->n_tensors, N_ARRAYS);
+    out->nv = nv;
+    out->k = k;
+    SparseD *mats[3] = {&out->L, &out->gradX, &out->gradY};
+    for (int m = 0; m < 3; m++) {
+        mats[m]->rows = mats[m]->cols = nv;
+        mats[m]->nnz = (int)nnz[m];
+    }
+    Array a[N_ARRAYS];
+    arrays_of(out, a);
+    for (int i = 0; i < N_ARRAYS; i++) {
+        const StTensor *t = st_find(f, a[i].name);
+        bool ok = t && t->dtype == a[i].dtype && t->ndim == a[i].ndim;
+        for (int d = 0; ok && d < a[i].ndim; d++) ok = t->shape[d] == a[i].shape[d];
+        if (!ok) {
+            if (!t) return dfm_error_set(err, "%s: tensor %s is missing", path, a[i].name);
+            return dfm_error_set(err, "%s: tensor %s is %s with %d dims (%lld, ...), expected %s (%lld, ...)", path,
+                                 a[i].name, st_dtype_name(t->dtype), t->ndim, (long long)(t->ndim ? t->shape[0] : 0),
+                                 st_dtype_name(a[i].dtype), (long long)a[i].shape[0]);
+        }
+        size_t bytes = t->end - t->begin;
+        if (i == 0) {
+            memcpy(&out->area, st_tensor_data(f, t), sizeof out->area);
+            continue;
+        }
+        *a[i].data = malloc(bytes ? bytes : 1);
+        if (!*a[i].data) return dfm_error_set(err, "%s: out of memory", path);
+        if (bytes) memcpy(*a[i].data, st_tensor_data(f, t), bytes);
+    }
+    const char *names[3] = {"L", "gradX", "gradY"};
+    for (int m = 0; m < 3; m++) {
+        DfmError why = {0};
+        if (csr_check_structure(nv, nv, mats[m]->nnz, mats[m]->rowptr, mats[m]->colind, true, names[m], &why))
+            return dfm_error_set(err, "%s: malformed sparse matrix arrays: %s", path, why.msg);
+    }
+    return 0;
+}
+
+// The safetensors reader names files "checkpoint <path>"; the cache says what it is itself.
+static void drop_checkpoint_word(DfmError *err) {
+    static const char word[] = "checkpoint ";
+    if (!strncmp(err->msg, word, sizeof word - 1))
+        memmove(err->msg, err->msg + sizeof word - 1, strlen(err->msg) - (sizeof word - 1) + 1);
+}
+
+// The reader on bytes, parsed by st_parse (copy = true) or st_parse_owned (bytes then belong to
+// it: a file read whole is not copied again).
+static int read_bytes(uint8_t *bytes, size_t size, bool copy, const char *path, uint64_t key, int nv, int nf, int k,
+                      Operators *out, DfmError *err) {
+    memset(out, 0, sizeof *out);
+    if (size >= 8 && !memcmp(bytes, OLD_MAGIC, 8)) {
+        if (!copy) free(bytes);
+        return dfm_error_set(err, "%s: an operator cache file of the old format (version 1, before safetensors)", path);
+    }
+    StFile f;
+    DfmError perr = {0};
+    if (copy ? st_parse(&f, bytes, size, path, &perr) : st_parse_owned(&f, bytes, size, path, &perr)) {
+        drop_checkpoint_word(&perr);
+        return dfm_error_set(err, "%s", perr.msg);
+    }
+    int rc = from_parsed(&f, path, key, nv, nf, k, out, err);
+    st_free(&f);
+    if (rc) free_read(out);
+    return rc;
+}
+
+int op_cache_read_bytes(const uint8_t *bytes, size_t size, const char *path, uint64_t key, int nv, int nf, int k,
+                        Operators *out, DfmError *err) {
+    return read_bytes((uint8_t *)bytes, size, true, path, key, nv, nf, k, out, err);  // st_parse only reads them
 }
 
 int op_cache_read_file(const char *path, uint64_t key, int nv, int nf, int k, Operators *out, DfmError *err) {
     memset(out, 0, sizeof *out);
-    int64_t size = 0;
-    FILE *f = input_file_open(path, "", &size, err);
-    if (!f) return -1;
-    int rc = op_cache_read_stream(f, size, path, key, nv, nf, k, out, err);
-    fclose(f);
-    return rc;
+    size_t size = 0;
+    char *bytes = input_file_read_all(path, "", 0, &size, err);
+    if (!bytes) return -1;
+    return read_bytes((uint8_t *)bytes, size, false, path, key, nv, nf, k, out, err);
 }
-
-int op_cache_read_stream(FILE *f, int64_t size, const char *path, uint64_t key, int nv, int nf, int k, Operators *out,
-                         DfmError *err) {
-    memset(out, 0, sizeof *out);
-    unsigned char h[HDR_SIZE];
-    if (size < HDR_SIZE || fread(h, 1, HDR_SIZE, f) != HDR_SIZE) {
-        dfm_error_set(err, "%s: truncated (%lld bytes, shorter than the %d-byte header)", path, (long long)size,
-                      HDR_SIZE);
-        goto fail;
-    }
-    if (memcmp(h, MAGIC, 8) != 0) {
-        dfm_error_set(err, "%s: not a dfm operator cache file (bad magic)", path);
-        goto fail;
-    }
-    if (get32(h, 8) != OP_CACHE_FORMAT_VERSION) {
-        dfm_error_set(err, "%s: format version %u, this dfm reads version %u", path, get32(h, 8),
-                      OP_CACHE_FORMAT_VERSION);
-        goto fail;
-    }
-    if (get32(h, 12) != HDR_SIZE || get32(h, 16) != BOM) {
-        dfm_error_set(err, "%s: header size or byte order differs from this machine's", path);
-        goto fail;
-    }
-    if (get64(h, 120) != dfm_hash64(h, 120, 0)) {
-        dfm_error_set(err, "%s: header checksum mismatch (corrupt header)", path);
-        goto fail;
-    }
-    if (get64(h, 24) != key) {
-        dfm_error_set(err, "%s: key %016" PRIx64 " differs from the requested %016" PRIx64 " (wrong file)", path,
-                      get64(h, 24), key);
-        goto fail;
-    }
-    int64_t fnv = (int64_t)get64(h, 32), fnf = (int64_t)get64(h, 40), fk = (int64_t)get64(h, 48);
-    int64_t nnzL = (int64_t)get64(h, 56), nnzX = (int64_t)get64(h, 64), nnzY = (int64_t)get64(h, 72);
-    if (fnv != nv || fnf != nf || fk != k) {
-        dfm_error_set(err, "%s: holds V=%lld F=%lld K=%lld, requested V=%d F=%d K=%d", path, (long long)fnv,
-                      (long long)fnf, (long long)fk, nv, nf, k);
-        goto fail;
-    }
-    int64_t lim = (int64_t)nv * nv;
-    if (nnzL < 0 || nnzX < 0 || nnzY < 0 || nnzL > lim || nnzX > lim || nnzY > lim || nnzL > INT32_MAX ||
-        nnzX > INT32_MAX || nnzY > INT32_MAX) {
-        dfm_error_set(err, "%s: implausible non-zero counts", path);
-        goto fail;
-    }
-    uint64_t psize = get64(h, 80);
-    uint64_t want = 8 + 8 * (uint64_t)nv + 3 * 4 * ((uint64_t)nv + 1) + 12 * (uint64_t)(nnzL + nnzX + nnzY) +
-                    8 * (uint64_t)k + 8 * (uint64_t)nv * (uint64_t)k + 72 * (uint64_t)nv;
-    if (psize != want || (uint64_t)size != HDR_SIZE + want) {
-        dfm_error_set(err, "%s: size %lld bytes, expected %llu (truncated or corrupt)", path, (long long)size,
-                      (unsigned long long)(HDR_SIZE + want));
-        goto fail;
-    }
-    out->nv = nv;
-    out->k = k;
-    out->mass = malloc(sizeof(double) * (size_t)nv);
-    out->evals = malloc(sizeof(double) * (size_t)k);
-    out->evecs = malloc(sizeof(double) * (size_t)nv * (size_t)k);
-    out->frames = malloc(sizeof(double) * 9 * (size_t)nv);
-    if (!out->mass || !out->evals || !out->evecs || !out->frames || alloc_csr(&out->L, nv, nnzL) ||
-        alloc_csr(&out->gradX, nv, nnzX) || alloc_csr(&out->gradY, nv, nnzY)) {
-        dfm_error_set(err, "%s: out of memory", path);
-        goto fail;
-    }
-    Chunk ch[16] = {{0}};
-    int nch = payload_chunks(out, ch);
-    DfmHasher hs;
-    dfm_hasher_init(&hs, key);
-    for (int i = 0; i < nch; i++) {
-        if (ch[i].bytes && fread(ch[i].p, 1, ch[i].bytes, f) != ch[i].bytes) {
-            dfm_error_set(err, "%s: read error: %s", path, strerror(errno));
-            goto fail;
-        }
-        dfm_hasher_update(&hs, ch[i].p, ch[i].bytes);
-    }
-    if (dfm_hasher_final(&hs) != get64(h, 88)) {
-        dfm_error_set(err, "%s: payload checksum mismatch (corrupt data)", path);
-        goto fail;
-    }
-    const SparseD *mats[3] = {&out->L, &out->gradX, &out->gradY};
-    const char *names[3] = {"L", "gradX", "gradY"};
-    for (int m = 0; m < 3; m++) {
-        DfmError why = {0};
-        if (csr_check_structure(nv, nv, mats[m]->nnz, mats[m]->rowptr, mats[m]->colind, true, names[m], &why)) {
-            dfm_error_set(err, "%s: malformed sparse matrix arrays: %s", path, why.msg);
-            goto fail;
-        }
-    }
-    return 0;
-fail:
-    free_read(out);
-    return -1;
-}
-

@@ -1,47 +1,48 @@
-// libFuzzer target for the operator cache reader (geom/op_cache.h) through a memory stream,
-// built and run by tests/fuzz/run.sh. The first byte is a mode, the rest is the file:
-//   bit 0: request the key, V, F and K the header names (else fixed ones), so the request
-//          checks pass and the reader goes on to sizes, payload and sparse structure;
-//   bit 1: rewrite the payload and header checksums to match the bytes (a fuzzer cannot
-//          forge them), so malformed CSR arrays and counts reach the structural checks.
-// V and K are bounded (the size checks bound every allocation by the input size anyway).
+// libFuzzer target for the operator cache reader (geom/op_cache.h: a safetensors file with the
+// request in its metadata), built and run by tests/fuzz/run.sh. The first byte is a mode, the
+// rest is the file:
+//   bit 0: request the key, V, F and K the file's metadata names (else fixed ones), so the
+//          request checks pass and the reader goes on to the tensors and the sparse structure;
+//   bit 1: when the bytes parse as safetensors (without a checksum entry, which a fuzzer cannot
+//          forge), write them again with st_writer, which adds a matching checksum, so
+//          malformed shapes, counts and CSR arrays reach the structural checks.
+// V and K are bounded (the tensors' sizes bound every allocation by the input size anyway).
 // Contract: success gives operators whose counts equal the request and whose CSR matrices are
 // well formed (row pointers monotone from 0 to nnz, columns in range and increasing);
 // failure names the input and leaves the operators zeroed.
 #include <stdint.h>
 
-#include "core/hash.h"
+#include "core/safetensors.h"
 #include "fuzz_check.h"
 #include "geom/op_cache.h"
 #include "geom/sparse.h"
 
-static uint64_t rd64(const uint8_t *p) {
-    uint64_t v;
-    memcpy(&v, p, 8);
-    return v;
-}
-static void wr64(uint8_t *p, uint64_t v) { memcpy(p, &v, 8); }
-
-// The payload checksum as the writer computes it: one hasher update per array.
-static void fix_checksums(uint8_t *f, size_t size) {
-    uint64_t key = rd64(f + 24), nv = rd64(f + 32), k = rd64(f + 48);
-    uint64_t nnz[3] = {rd64(f + 56), rd64(f + 64), rd64(f + 72)};
-    if (nv > 4096 || k > 4096 || nnz[0] > (1u << 24) || nnz[1] > (1u << 24) || nnz[2] > (1u << 24)) return;
-    uint64_t sz[14] = {8, 8 * nv, 4 * (nv + 1), 4 * nnz[0], 8 * nnz[0], 8 * k, 8 * nv * k, 72 * nv,
-                       4 * (nv + 1), 4 * nnz[1], 8 * nnz[1], 4 * (nv + 1), 4 * nnz[2], 8 * nnz[2]};
-    uint64_t total = 0;
-    for (int i = 0; i < 14; i++) total += sz[i];
-    if (128 + total != size) return;
-    DfmHasher h;
-    dfm_hasher_init(&h, key);
-    size_t off = 128;
-    for (int i = 0; i < 14; i++) {
-        dfm_hasher_update(&h, f + off, (size_t)sz[i]);
-        off += (size_t)sz[i];
+// The bytes written again with a matching checksum (malloc'd, *size set), or NULL.
+static uint8_t *with_checksum(const uint8_t *file, size_t n, size_t *size) {
+    StFile f;
+    DfmError err = {0};
+    if (st_parse(&f, file, n, "fuzz", &err)) return NULL;
+    StWriter w;
+    st_writer_init(&w);
+    for (int i = 0; i < f.n_tensors; i++) {
+        const StTensor *t = &f.tensors[i];
+        st_writer_add(&w, t->name, t->dtype, t->ndim, t->shape, st_tensor_data(&f, t));
     }
-    wr64(f + 80, total);
-    wr64(f + 88, dfm_hasher_final(&h));
-    wr64(f + 120, dfm_hash64(f, 120, 0));
+    for (int i = 0; i < f.n_meta; i++)
+        if (strcmp(f.meta[i].key, ST_CHECKSUM_KEY)) st_writer_meta(&w, f.meta[i].key, f.meta[i].value);
+    uint8_t *out = w.oom ? NULL : st_writer_serialize(&w, size);
+    st_writer_free(&w);
+    st_free(&f);
+    return out;
+}
+
+// A decimal metadata value in [lo, hi], or -1.
+static long long meta_in(const StFile *f, const char *key, long long lo, long long hi) {
+    const char *s = st_meta_get(f, key);
+    if (!s) return -1;
+    char *end;
+    long long v = strtoll(s, &end, 10);
+    return *s && !*end && v >= lo && v <= hi ? v : -1;
 }
 
 // geom_operators_free without linking the operator builder.
@@ -68,31 +69,32 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     if (size < 2) return 0;
     int mode = data[0];
+    const uint8_t *file = data + 1;
     size_t n = size - 1;
-    uint8_t *file = malloc(n);
-    if (!file) return 0;
-    memcpy(file, data + 1, n);
+    uint8_t *fixed = NULL;
+    if (mode & 2) {
+        size_t m = 0;
+        fixed = with_checksum(file, n, &m);
+        if (fixed) file = fixed, n = m;
+    }
     uint64_t key = 0x0123456789abcdefull;
     int nv = 3, nf = 1, k = 2;
-    if ((mode & 1) && n >= 128) {
-        key = rd64(file + 24);
-        uint64_t v = rd64(file + 32), f = rd64(file + 40), kk = rd64(file + 48);
-        if (v < 1 || v > 4096 || f > 1000000 || kk < 1 || kk > 4096) {
-            free(file);
-            return 0;
+    if (mode & 1) {
+        StFile f;
+        DfmError err = {0};
+        if (st_parse(&f, file, n, "fuzz", &err) == 0) {
+            const char *ks = st_meta_get(&f, "key");
+            long long v = meta_in(&f, "nv", 1, 4096), fc = meta_in(&f, "nf", 0, 1000000), kk = meta_in(&f, "k", 1, 4096);
+            if (ks && v > 0 && fc >= 0 && kk > 0) {
+                key = strtoull(ks, NULL, 16);
+                nv = (int)v, nf = (int)fc, k = (int)kk;
+            }
+            st_free(&f);
         }
-        nv = (int)v, nf = (int)f, k = (int)kk;
-    }
-    if ((mode & 2) && n >= 128) fix_checksums(file, n);
-    FILE *fp = fmemopen(file, n, "rb");
-    if (!fp) {
-        free(file);
-        return 0;
     }
     Operators ops;
     DfmError err = {0};
-    int rc = op_cache_read_stream(fp, (int64_t)n, "fuzz.dfmops", key, nv, nf, k, &ops, &err);
-    fclose(fp);
+    int rc = op_cache_read_bytes(file, n, "fuzz.ops.safetensors", key, nv, nf, k, &ops, &err);
     if (rc == 0) {
         fuzz_check(ops.nv == nv && ops.k == k && ops.mass && ops.evals && ops.evecs && ops.frames, "counts on success");
         check_csr(&ops.L, nv);
@@ -100,9 +102,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
         check_csr(&ops.gradY, nv);
         free_ops(&ops);
     } else {
-        fuzz_check_failure(rc, err.failed, err.msg, "fuzz.dfmops");
+        fuzz_check_failure(rc, err.failed, err.msg, "fuzz.ops.safetensors");
         fuzz_check(ops.mass == NULL && ops.evecs == NULL && ops.L.rowptr == NULL, "zeroed operators on failure");
     }
-    free(file);
+    free(fixed);
     return 0;
 }

@@ -93,7 +93,9 @@ out("safetensors", "truncated.safetensors", safetensors(model + moments, meta)[:
 
 # ---- operator cache files (fuzz_op_cache: first byte = mode; 3 = take key/V/F/K from the
 # header and rewrite both checksums). A triangle (V 3, F 1) with K 2, and a 4-vertex strip.
-def op_cache(nv, nf, k, rows):
+def op_cache(nv, nf, k, rows, key="0000000000001234", version="2"):
+    # A safetensors file in the operator cache's layout (geom/op_cache.h), without the
+    # dfm.checksum entry: fuzz_op_cache's mode bit 1 adds a matching one.
     def csr(rows):
         rp, ci, va = [0], [], []
         for r in rows:
@@ -102,21 +104,25 @@ def op_cache(nv, nf, k, rows):
                 va.append(0.5)
             rp.append(len(ci))
         return rp, ci, va
+    i32 = lambda v: struct.pack("<%di" % len(v), *v)
+    f64 = lambda v: struct.pack("<%dd" % len(v), *v)
     mats = [csr(rows), csr(rows), csr(rows)]
-    pay = struct.pack("<d", 1.0) + struct.pack("<%dd" % nv, *[1.0 / nv] * nv)
-    pay += struct.pack("<%di" % (nv + 1), *mats[0][0]) + struct.pack("<%di" % len(mats[0][1]), *mats[0][1])
-    pay += struct.pack("<%dd" % len(mats[0][2]), *mats[0][2])
-    pay += struct.pack("<%dd" % k, *range(k)) + struct.pack("<%dd" % (nv * k), *[0.1] * (nv * k))
-    pay += struct.pack("<%dd" % (9 * nv), *[0.0] * (9 * nv))
-    for m in mats[1:]:
-        pay += struct.pack("<%di" % (nv + 1), *m[0]) + struct.pack("<%di" % len(m[1]), *m[1])
-        pay += struct.pack("<%dd" % len(m[2]), *m[2])
-    nnz = len(mats[0][1])
-    h = b"DFMOPS\r\n" + struct.pack("<IIII", 1, 128, 0x01020304, 1) + struct.pack("<Q", 0x1234)
-    h += struct.pack("<qqqqqq", nv, nf, k, nnz, nnz, nnz) + struct.pack("<QQ", len(pay), 0)
-    h += b"\0" * (120 - len(h)) + struct.pack("<Q", 0)
-    return h + pay
+    t = [("area", "F64", (1,), f64([1.0])), ("mass", "F64", (nv,), f64([1.0 / nv] * nv))]
+    t += [("L.rowptr", "I32", (nv + 1,), i32(mats[0][0])), ("L.colind", "I32", (len(mats[0][1]),), i32(mats[0][1])),
+          ("L.val", "F64", (len(mats[0][2]),), f64(mats[0][2]))]
+    t += [("evals", "F64", (k,), f64(range(k))), ("evecs", "F64", (nv, k), f64([0.1] * (nv * k))),
+          ("frames", "F64", (nv, 9), f64([0.0] * (9 * nv)))]
+    for g, m in zip(("gradX", "gradY"), mats[1:]):
+        t += [(g + ".rowptr", "I32", (nv + 1,), i32(m[0])), (g + ".colind", "I32", (len(m[1]),), i32(m[1])),
+              (g + ".val", "F64", (len(m[2]),), f64(m[2]))]
+    meta = {"format": "dfm operators", "format_version": version, "key": key, "nv": str(nv), "nf": str(nf),
+            "k": str(k), "normalized": "1"}
+    return safetensors(t, meta)
 
+for old in ("triangle_fixed", "strip_fixed", "triangle_raw", "triangle_key_only", "truncated"):
+    p = os.path.join(SEEDS, "op_cache", old)
+    if os.path.exists(p):
+        os.remove(p)  # the binary format of version 1
 tri = op_cache(3, 1, 2, [[0, 1, 2], [0, 1, 2], [0, 1, 2]])
 strip = op_cache(4, 2, 3, [[0, 1, 2], [0, 1, 2, 3], [0, 1, 2, 3], [1, 2, 3]])
 out("op_cache", "triangle_fixed", b"\x03" + tri)
@@ -124,4 +130,7 @@ out("op_cache", "strip_fixed", b"\x03" + strip)
 out("op_cache", "triangle_raw", b"\x00" + tri)
 out("op_cache", "triangle_key_only", b"\x01" + tri)
 out("op_cache", "truncated", b"\x03" + strip[:-9])
+out("op_cache", "unsorted_fixed", b"\x03" + op_cache(3, 1, 2, [[0, 2, 1], [0, 1, 2], [0, 1, 2]]))
+out("op_cache", "version1_fixed", b"\x03" + op_cache(3, 1, 2, [[0, 1, 2], [0, 1, 2], [0, 1, 2]], version="1"))
+out("op_cache", "old_format", b"\x03" + b"DFMOPS\r\n" + struct.pack("<IIII", 1, 128, 0x01020304, 1) + b"\0" * 112)
 print("seeds written under", SEEDS)

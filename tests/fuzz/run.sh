@@ -42,8 +42,8 @@ TARGETS=(
   "config|src/core/error.c src/core/input_file.c train/loss_terms.c train/config.c|-lcyaml -lyaml -no-pie -Wl,--unresolved-symbols=ignore-in-object-files|configs/*.yaml tests/fuzz/seeds/config/*"
   "safetensors|src/core/error.c src/core/input_file.c src/core/atomic_file.c src/core/hash.c src/core/safetensors.c
      train/checkpoint.c||tests/fuzz/seeds/safetensors/*"
-  "op_cache|src/core/error.c src/core/input_file.c src/core/atomic_file.c src/core/hash.c src/core/csr.c src/geom/sparse.c
-     src/geom/op_cache_file.c||tests/fuzz/seeds/op_cache/*"
+  "op_cache|src/core/error.c src/core/input_file.c src/core/atomic_file.c src/core/hash.c src/core/safetensors.c
+     src/core/csr.c src/geom/sparse.c src/geom/op_cache_file.c||tests/fuzz/seeds/op_cache/*"
 )
 CFLAGS=(-std=c17 -O1 -g -fno-omit-frame-pointer -Wall -Wextra -Werror
         -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -Isrc -I. -Itests/fuzz

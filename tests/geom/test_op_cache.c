@@ -1,5 +1,6 @@
 // Operator cache: a hit is bit-identical to a fresh build; truncated, bit-flipped,
-// wrong-version and wrong-key files are detected, reported and rebuilt; different K or a
+// wrong-version, wrong-key, wrong-shape and old-format (version 1) files are detected, reported
+// and rebuilt; different K or a
 // different mesh gets another file; --no-cache touches nothing; the directory comes from
 // cfg / DFM_CACHE / XDG_CACHE_HOME; racing processes leave one valid file.
 #include <setjmp.h>
@@ -18,6 +19,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "core/safetensors.h"
 #include "geom/op_cache.h"
 #include "geom/shapes.h"
 
@@ -162,6 +164,26 @@ static void expect_rebuild(Fixture *fx, const char *why) {
     load(fx, 12, OP_CACHE_HIT);  // the rewritten file is good again
 }
 
+// Rewrites the cache file at path with metadata `key` set to `value` (a valid file otherwise,
+// with a matching checksum).
+static void rewrite_meta(const char *path, const char *key, const char *value) {
+    StFile f;
+    DfmError err = {0};
+    assert_int_equal(st_read(&f, path, &err), 0);
+    StWriter w;
+    st_writer_init(&w);
+    for (int i = 0; i < f.n_tensors; i++) {
+        const StTensor *t = &f.tensors[i];
+        st_writer_add(&w, t->name, t->dtype, t->ndim, t->shape, st_tensor_data(&f, t));
+    }
+    for (int i = 0; i < f.n_meta; i++)
+        if (strcmp(f.meta[i].key, ST_CHECKSUM_KEY))
+            st_writer_meta(&w, f.meta[i].key, strcmp(f.meta[i].key, key) ? f.meta[i].value : value);
+    assert_int_equal(st_writer_write(&w, path, &err), 0);
+    st_writer_free(&w);
+    st_free(&f);
+}
+
 static void test_corruption_detected(void **state) {
     Fixture *fx = *state;
     load(fx, 12, OP_CACHE_MISS);
@@ -173,27 +195,68 @@ static void test_corruption_detected(void **state) {
     rewrite(fx->path, 0, -1);  // empty
     expect_rebuild(fx, "truncated");
     rewrite(fx->path, -1, n / 2);  // one bit in the eigenvectors
-    expect_rebuild(fx, "payload checksum");
+    expect_rebuild(fx, "checksum mismatch");
     rewrite(fx->path, -1, n - 1);  // the last byte (gradY)
-    expect_rebuild(fx, "payload checksum");
-    rewrite(fx->path, -1, 200);  // the area / mass
-    expect_rebuild(fx, "payload checksum");
-    rewrite(fx->path, -1, 33);  // V in the header
-    expect_rebuild(fx, "header checksum");
-    rewrite(fx->path, -1, 2);  // the magic
-    expect_rebuild(fx, "magic");
-    // Wrong version (with a valid header checksum it would still be refused: checked first).
-    FILE *f = fopen(fx->path, "r+b");
-    uint32_t v = OP_CACHE_FORMAT_VERSION + 1;
-    fseek(f, 8, SEEK_SET);
-    fwrite(&v, 4, 1, f);
+    expect_rebuild(fx, "checksum mismatch");
+    rewrite(fx->path, -1, 2000);  // the area / mass
+    expect_rebuild(fx, "checksum mismatch");
+    rewrite(fx->path, -1, 3);  // the header length
+    expect_rebuild(fx, "header length");
+    // Valid safetensors files that are not this request's cache file (checksums matching).
+    rewrite_meta(fx->path, "format_version", "3");
+    expect_rebuild(fx, "format version 3, this dfm reads version 2");
+    rewrite_meta(fx->path, "format", "dfm checkpoint");
+    expect_rebuild(fx, "not a dfm operator cache file");
+    rewrite_meta(fx->path, "nv", "41");
+    expect_rebuild(fx, "holds V=41");
+    // The format of version 1 (binary header "DFMOPS\r\n") under the new name: refused, not misread.
+    FILE *f = fopen(fx->path, "wb");
+    fwrite("DFMOPS\r\n\1\0\0\0\x80\0\0\0", 1, 16, f);
+    for (long i = 16; i < n; i++) fputc(0, f);
     fclose(f);
-    expect_rebuild(fx, "format version");
+    expect_rebuild(fx, "old format (version 1");
     // Garbage of the right size.
     f = fopen(fx->path, "wb");
     for (long i = 0; i < n; i++) fputc((int)(i * 7 & 0xff), f);
     fclose(f);
-    expect_rebuild(fx, "magic");
+    expect_rebuild(fx, "header length");
+}
+
+// A tensor of the wrong shape or a malformed CSR array in a file whose checksum matches.
+static void test_bad_tensors(void **state) {
+    Fixture *fx = *state;
+    load(fx, 12, OP_CACHE_MISS);
+    StFile f;
+    DfmError err = {0};
+    for (int c = 0; c < 3; c++) {
+        assert_int_equal(st_read(&f, fx->path, &err), 0);
+        StWriter w;
+        st_writer_init(&w);
+        int *rowptr = NULL;
+        for (int i = 0; i < f.n_tensors; i++) {
+            const StTensor *t = &f.tensors[i];
+            int64_t shape[ST_MAX_DIMS];
+            memcpy(shape, t->shape, sizeof shape);
+            const void *data = st_tensor_data(&f, t);
+            if (c == 0 && !strcmp(t->name, "evals")) shape[0]--;  // K - 1 eigenvalues
+            if (c == 1 && !strcmp(t->name, "gradX.rowptr")) {      // rows out of order
+                rowptr = malloc(t->end - t->begin);
+                memcpy(rowptr, data, t->end - t->begin);
+                rowptr[5] = rowptr[6] + 1;
+                data = rowptr;
+            }
+            if (c == 2 && !strcmp(t->name, "frames")) continue;  // missing
+            st_writer_add(&w, t->name, t->dtype, t->ndim, shape, data);
+        }
+        for (int i = 0; i < f.n_meta; i++)
+            if (strcmp(f.meta[i].key, ST_CHECKSUM_KEY)) st_writer_meta(&w, f.meta[i].key, f.meta[i].value);
+        assert_int_equal(st_writer_write(&w, fx->path, &err), 0);
+        st_writer_free(&w);
+        st_free(&f);
+        free(rowptr);
+        const char *why[3] = {"tensor evals is F64 with 1 dims (11", "malformed sparse matrix arrays", "14"};
+        expect_rebuild(fx, why[c]);
+    }
 }
 
 static void test_key_and_k(void **state) {
@@ -365,6 +428,7 @@ int main(int argc, char **argv) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup_teardown(test_hit_identical, setup, teardown),
         cmocka_unit_test_setup_teardown(test_corruption_detected, setup, teardown),
+        cmocka_unit_test_setup_teardown(test_bad_tensors, setup, teardown),
         cmocka_unit_test_setup_teardown(test_key_and_k, setup, teardown),
         cmocka_unit_test_setup_teardown(test_disabled_and_dirs, setup, teardown),
         cmocka_unit_test_setup_teardown(test_race, setup, teardown),

@@ -108,7 +108,7 @@ DFM_CACHE="$tmp/envcache" "$DFM_BIN" precompute "$mesh" --k $K >"$tmp/o4" 2>&1; 
 check "DFM_CACHE is the default cache" [ $rc -eq 0 -a "$(ls "$tmp/envcache" 2>/dev/null | wc -l)" -eq 1 ]
 
 # 5. A corrupt cache file: warning, rebuilt, identical outputs.
-cf=$(ls "$tmp/cache"/*.dfmops)
+cf=$(ls "$tmp/cache"/*.ops.safetensors)
 $PY -c "import sys; p=sys.argv[1]; b=bytearray(open(p,'rb').read()); b[len(b)//2]^=1; open(p,'wb').write(b)" "$cf"
 "$DFM_BIN" precompute "$mesh" --k $K --out "$tmp/out5" --cache "$tmp/cache" >"$tmp/o5" 2>"$tmp/e5"; rc=$?
 cat "$tmp/e5"

@@ -226,7 +226,7 @@ fi
 "$DFM" match "$T/data/off/demo_01.off" "$T/data/off/demo_01.off" --model "$T/run/final.safetensors" --out "$T/self.map" \
   --cache "$T/cache_self" > /dev/null 2>&1 && awk '$1 != NR - 1 {bad = 1} END {exit bad}' "$T/self.map" \
   || { echo "FAIL: a mesh matched to itself with --model is not the identity"; fails=$((fails+1)); }
-[ "$(ls "$T/cache_self" | grep -c '\.dfmops$')" -eq 1 ] \
+[ "$(ls "$T/cache_self" | grep -c '\.ops\.safetensors$')" -eq 1 ] \
   || { echo "FAIL: the same file twice built $(ls "$T/cache_self" | wc -l) bases, not 1"; fails=$((fails+1)); }
 M=$T/run/final.safetensors
 A=$T/data/off/demo_00.off
