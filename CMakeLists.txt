@@ -12,6 +12,12 @@ set(CMAKE_C_FLAGS_RELWITHDEBINFO "-O2 -g -march=haswell")
 
 option(DFM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 
+# Every symbol is hidden unless marked DFM_API (include/dfm/common.h): libdfm exports exactly
+# what its public headers declare. The internal libraries are position-independent so that
+# libdfm.so can be linked from them; neither changes a computed number.
+set(CMAKE_C_VISIBILITY_PRESET hidden)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
 add_compile_options(-Wall -Wextra -Werror -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE)
 if(DFM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
@@ -39,7 +45,7 @@ set(DFM_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data")
 # core: errors, RNG, arena, timers, small file formats and PNG plots (no numerics).
 file(GLOB CORE_SRC CONFIGURE_DEPENDS src/core/*.c)
 add_library(dfm_core STATIC ${CORE_SRC})
-target_include_directories(dfm_core PUBLIC src)
+target_include_directories(dfm_core PUBLIC src include)  # include/: DfmError (dfm/common.h)
 target_link_libraries(dfm_core PUBLIC ${M_LIBRARY} OpenMP::OpenMP_C PkgConfig::PNG)  # png_plot.c
 
 # geom: meshes and operators, double precision, nothing of learning.
@@ -94,6 +100,54 @@ target_link_libraries(dfm_train PUBLIC dfm_learn_f32 dfm_viz PkgConfig::CYAML Pk
 add_executable(dfm train/main.c ${TRAIN_CMD_SRC})
 target_link_libraries(dfm PRIVATE dfm_train)
 
+# ---- libdfm: the public C API (include/dfm/*.h, implemented in lib/) ----
+# Shared (libdfm.so.0) and static (libdfm.a), both holding the internal libraries they need
+# and exporting only the DFM_API functions (tests/lib/test_symbols.sh checks both).
+file(GLOB LIBDFM_SRC CONFIGURE_DEPENDS lib/*.c)
+add_library(dfm_api OBJECT ${LIBDFM_SRC})
+target_include_directories(dfm_api PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(dfm_api PRIVATE dfm_train)
+add_library(dfm_shared SHARED $<TARGET_OBJECTS:dfm_api>)
+set_target_properties(dfm_shared PROPERTIES OUTPUT_NAME dfm EXPORT_NAME dfm VERSION 0.1.0 SOVERSION 0)
+target_include_directories(dfm_shared INTERFACE $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(dfm_shared PRIVATE dfm_train)
+# --exclude-libs: nothing of the internal archives is exported, whatever its visibility.
+target_link_options(dfm_shared PRIVATE -Wl,--no-undefined -Wl,--exclude-libs,ALL)
+# The static library: the API objects and the archive members they need, linked into one
+# relocatable object whose hidden symbols are made local (tools/make_static_lib.sh).
+set(LIBDFM_INTERNAL dfm_train dfm_learn_f32 dfm_viz dfm_fmap dfm_geom dfm_core)
+set(LIBDFM_STATIC ${CMAKE_BINARY_DIR}/libdfm.a)
+set(LIBDFM_ARCHIVES)
+foreach(t ${LIBDFM_INTERNAL})
+  list(APPEND LIBDFM_ARCHIVES $<TARGET_FILE:${t}>)
+endforeach()
+add_custom_command(OUTPUT ${LIBDFM_STATIC}
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tools/make_static_lib.sh ${LIBDFM_STATIC} "$<TARGET_OBJECTS:dfm_api>"
+          ${LIBDFM_ARCHIVES}
+  DEPENDS dfm_api ${LIBDFM_INTERNAL} $<TARGET_OBJECTS:dfm_api> ${CMAKE_SOURCE_DIR}/tools/make_static_lib.sh
+  COMMAND_EXPAND_LISTS VERBATIM COMMENT "libdfm.a")
+add_custom_target(dfm_static ALL DEPENDS ${LIBDFM_STATIC})
+
+# ---- install: the program, libdfm (headers, libraries, dfm.pc, CMake package), the models ----
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS dfm RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS dfm_shared EXPORT dfmTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(FILES ${LIBDFM_STATIC} DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY include/dfm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT dfmTargets NAMESPACE dfm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfm)
+configure_package_config_file(tools/dfmConfig.cmake.in ${CMAKE_BINARY_DIR}/dfmConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfm)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/dfmConfigVersion.cmake VERSION 0.1.0
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/dfmConfig.cmake ${CMAKE_BINARY_DIR}/dfmConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/dfm)
+file(RELATIVE_PATH DFM_PC_TO_PREFIX /p/${CMAKE_INSTALL_LIBDIR}/pkgconfig /p)  # "../.." for lib
+configure_file(tools/dfm.pc.in ${CMAKE_BINARY_DIR}/dfm.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/dfm.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+install(DIRECTORY checkpoints/ DESTINATION ${CMAKE_INSTALL_DATADIR}/dfm/checkpoints)
+
 # ---- tests: tests/<area>/test_*.c, one executable each; *_f64.c link the double build.
 # Shell tests tests/<area>/test_*.sh run with DFM_BIN set to the dfm program.
 # Exit code 77 means skipped (e.g. no data outside CI).
@@ -117,7 +171,7 @@ foreach(src ${TEST_SH})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME ${name} COMMAND bash ${src})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77
-    ENVIRONMENT "DFM_BIN=$<TARGET_FILE:dfm>;DFM_SOURCE_DIR=${CMAKE_SOURCE_DIR};DFM_DATA_DEFAULT=${DFM_DATA_DEFAULT}")
+    ENVIRONMENT "DFM_BIN=$<TARGET_FILE:dfm>;DFM_SOURCE_DIR=${CMAKE_SOURCE_DIR};DFM_DATA_DEFAULT=${DFM_DATA_DEFAULT};DFM_BUILD_DIR=${CMAKE_BINARY_DIR};DFM_LIBRARY=$<TARGET_FILE:dfm_shared>;DFM_STATIC_LIBRARY=${LIBDFM_STATIC};DFM_SANITIZE=$<BOOL:${DFM_SANITIZE}>")
 endforeach()
 
 # ---- benchmarks: bench/<name>.c -> bench_<name> (run through bench/run NAME) ----

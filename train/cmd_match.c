@@ -36,10 +36,7 @@
 #include "geom/vts_io.h"
 #include "train/cli_args.h"
 #include "train/commands.h"
-#include "train/dataset.h"
-#include "train/ops_provider.h"
-#include "train/adapt.h"
-#include "train/pipeline.h"
+#include "train/match.h"
 #include "viz/pair_image.h"
 
 static int write_map(const char *path, const int *map, int n, DfmError *err) {
@@ -61,178 +58,6 @@ static void file_stem(char *buf, size_t n, const char *path) {
 static bool same_file(const char *a, const char *b) {
     struct stat sa, sb;
     return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
-}
-
-typedef struct MatchArgs {
-    const char *src, *tgt;
-    bool one_file;          // src and tgt are the same file
-    const char *model;      // checkpoint, or NULL: axiomatic
-    int k, k0, k1, step, n_samples;  // k, k0, k1: -1 = not given
-    bool zoom_none;         // --zoomout none
-    bool verbose;           // -v
-    double w_orient;
-    bool axiomatic_opt;     // one of --k --step --samples --orient --method --mwp-* was given
-    bool mwp;               // --method mwp
-    MwpParams mwp_params;
-    const char *cache_dir;  // NULL: default
-    bool no_cache;
-    bool want_fmap;         // --fmap-out given
-    AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
-    int pointmap;           // --pointmap (with --model); -1: the checkpoint's eval.pointmap
-} MatchArgs;
-
-// What either method leaves for the common steps (ground truth, output), and what it owns.
-typedef struct Matched {
-    int *map;                // (V_src) the TGT vertex of each SRC vertex
-    double *c;               // (kc, kc) the final C_{tgt→src}
-    int kc, k_eig;           // its size, the eigenpairs of both bases
-    const Mesh *src, *tgt;   // normalised meshes (the same one for one file)
-    AxiomaticShape ax[2];    // axiomatic
-    PipelineModel model;     // --model
-    Dataset ds;
-    bool ds_open;
-    OpsProviderCtx pctx;
-    OpsProvider prov;
-    ShapeData sd[2];
-    real *feat[2];
-    real *full[2];           // features F (V, P) with eval.pointmap: features
-} Matched;
-
-static void matched_free(Matched *m) {
-    free(m->map);
-    free(m->c);
-    for (int i = 0; i < 2; i++) {
-        fmap_axiomatic_shape_free(&m->ax[i]);
-        if (m->sd[i].shape) pipeline_shape_release(&m->sd[i], &m->prov);
-        free(m->feat[i]);
-        free(m->full[i]);
-    }
-    if (m->ds_open) dataset_free(&m->ds, &m->prov);
-    pipeline_model_free(&m->model);
-}
-
-static void verbose_times(const MatchArgs *a, const AxiomaticShape *src, const AxiomaticShape *tgt, int shared,
-                          const AxiomaticTimes *tm, double mwp_ms, int mwp_iters, double t0) {
-    static const char *ops[] = {"built", "loaded from cache", "built, cached", "rebuilt, cached", "built, NOT cached"};
-    const int cs = src->cache_status, ct = tgt->cache_status;
-    if (a->verbose)
-        fprintf(stderr,
-                "dfm match: %s (%d vertices) -> %s (%d vertices): precompute %.0f + %.0f ms (operators %s; %s), "
-                "fit %.1f ms, point map %.1f ms, zoomout %.1f ms, mwp %.1f ms (%d iterations), total %.0f ms\n",
-                a->src, src->nv, a->tgt, tgt->nv, src->ms_total, a->one_file ? 0 : tgt->ms_total,
-                ops[cs >= 0 && cs <= 4 ? cs : 0], shared ? "target = source, prepared once" : ops[ct >= 0 && ct <= 4 ? ct : 0],
-                tm->fit_ms, tm->p2p_ms, tm->zoomout_ms, mwp_ms, mwp_iters, dfm_now_ms() - t0);
-}
-
-// Returns 0, or 1 (failure) / 2 (usage) with err set.
-static int run_axiomatic(Matched *m, const MatchArgs *a, DfmError *err) {
-    AxiomaticParams fp = fmap_axiomatic_defaults();
-    if (a->k0 > 0) fp.k = a->k0;
-    else if (a->k > 0) fp.k = a->k;
-    fp.w_orient = a->w_orient;
-    AxiomaticShapeParams sp = fmap_axiomatic_shape_defaults();
-    sp.k_eig = a->k1 > fp.k ? a->k1 : fp.k;
-    if (a->mwp && a->mwp_params.k > sp.k_eig) sp.k_eig = a->mwp_params.k;
-    sp.wks_k = fp.k;
-    OpCacheConfig cache;
-    op_cache_default_config(&cache);
-    cache.dir = a->cache_dir;
-    cache.enabled = !a->no_cache;
-    sp.cache = &cache;
-    ZoomOutParams zo = {.k_init = fp.k, .k_final = a->k1, .step = a->step, .n_samples = a->n_samples};
-    double t0 = dfm_now_ms();
-    // Two files with the same mesh: the target is a copy of the prepared source.
-    int shared = a->one_file;
-    if (a->one_file ? fmap_axiomatic_shape_load(&m->ax[0], a->src, &sp, err)
-                    : fmap_axiomatic_shape_load_pair(&m->ax[0], &m->ax[1], a->src, a->tgt, &sp, &shared, err))
-        return 1;
-    const AxiomaticShape *src = &m->ax[0], *tgt = a->one_file ? &m->ax[0] : &m->ax[1];
-    if (a->n_samples >= src->nv)
-        fprintf(stderr, "dfm match: note: --samples %d is not fewer than the %d vertices of %s: ZoomOut runs on all "
-                        "vertices (as --samples 0)\n", a->n_samples, src->nv, a->src);
-    m->src = &src->mesh;
-    m->tgt = &tgt->mesh;
-    m->kc = a->k1 > 0 ? a->k1 : a->mwp ? a->mwp_params.k : fp.k;
-    m->k_eig = sp.k_eig;
-    m->map = malloc(sizeof(int) * (size_t)src->nv);
-    m->c = malloc(sizeof(double) * (size_t)m->kc * (size_t)m->kc);
-    if (!m->map || !m->c) return dfm_error_set(err, "out of memory"), 1;
-    AxiomaticTimes tm;
-    if (fmap_axiomatic_match(m->map, NULL, src, tgt, &fp, a->k1 > 0 ? &zo : NULL, &tm, err)) return 1;
-    double mwp_ms = 0;
-    int mwp_iters = 0;
-    if (a->mwp) {  // x = tgt, y = src, as fmap_axiomatic_match
-        FmapBasis bx = fmap_axiomatic_basis(tgt), by = fmap_axiomatic_basis(src);
-        MwpParams mp = a->mwp_params;
-        if (tgt->clusters.n == tgt->nv) mp.clusters_x = &tgt->clusters;
-        double t1 = dfm_now_ms();
-        if (fmap_mwp_refine(NULL, m->map, m->map, &bx, &by, &mp, &mwp_iters, err)) return 1;
-        mwp_ms = dfm_now_ms() - t1;
-    }
-    if (a->want_fmap) {
-        // The functional map of the final point map, C = Φ_src⁺ Φ_tgt[map] (M-orthogonal
-        // projection), rather than the fitted energy minimiser: that one is not norm-preserving
-        // (C[0][0] = 0.27 on tr_reg_091 -> 080), so it would shrink every function carried through it.
-        FmapBasis bt = fmap_axiomatic_basis(tgt), bs = fmap_axiomatic_basis(src);
-        if (fmap_C_from_pointmap(m->c, m->map, m->kc, m->kc, &bt, &bs, err)) return 1;
-    }
-    verbose_times(a, src, tgt, shared, &tm, mwp_ms, mwp_iters, t0);
-    return 0;
-}
-
-static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
-    double t0 = dfm_now_ms();
-    if (pipeline_model_open(&m->model, a->model, err)) return 1;
-    if (a->pointmap >= 0) m->model.cfg.eval.pointmap = a->pointmap;
-    const DfmConfig *cfg = &m->model.cfg;
-    const bool from_features = cfg->eval.pointmap == CFG_POINTMAP_FEATURES;
-    int k0 = cfg->eval.zoomout_k0, k1 = cfg->eval.zoomout_k1;
-    if (a->zoom_none) k0 = k1 = 0;
-    else if (a->k1 > 0) k0 = a->k0, k1 = a->k1;
-    if (pipeline_zoomout_check(cfg, k0, k1, err)) return 2;
-    if (adapt_check(cfg, &a->adapt, err)) return 2;
-    const char *paths[2] = {a->src, a->tgt};
-    int n = a->one_file ? 1 : 2;
-    if (dataset_from_files(&m->ds, paths, n, err)) return 1;
-    m->ds_open = true;
-    int which[2] = {0, 1};
-    if (dataset_load(&m->ds, which, n, false, err)) return 1;
-    ops_provider_init(&m->prov, &m->pctx, a->cache_dir ? a->cache_dir : cfg->data.cache_dir);
-    if (a->no_cache) m->pctx.use_cache = 0;
-    double t1 = dfm_now_ms();
-    for (int i = 0; i < n; i++)
-        if (pipeline_shape_prepare(&m->sd[i], &m->ds, i, cfg, &m->prov, NULL, err)) return 1;
-    double t2 = dfm_now_ms();
-    const ShapeData *x = &m->sd[0], *y = &m->sd[n - 1];
-    if (a->adapt.steps > 0) {
-        if (adapt_pair_features(&m->feat[0], &m->feat[1], from_features ? &m->full[0] : NULL,
-                                from_features ? &m->full[1] : NULL, NULL, NULL, &m->model, x, y, &a->adapt, err))
-            return 1;
-        n = 2;  // the adapted features of src and tgt (of one mesh twice: the two sides of the pair)
-    } else {
-        for (int i = 0; i < n; i++)
-            if (pipeline_model_features(&m->feat[i], from_features ? &m->full[i] : NULL, &m->model, &m->sd[i], err))
-                return 1;
-    }
-    double t3 = dfm_now_ms();
-    m->src = &x->shape->mesh;
-    m->tgt = &y->shape->mesh;
-    m->kc = k1 > 0 ? k1 : cfg->fmap.k;
-    m->k_eig = cfg->model.k_eig;
-    m->map = malloc(sizeof(int) * (size_t)m->src->nv);
-    m->c = malloc(sizeof(double) * (size_t)m->kc * (size_t)m->kc);
-    if (!m->map || !m->c) return dfm_error_set(err, "out of memory"), 1;
-    if (pipeline_pair_pointmap(m->map, m->c, &m->model.g, x, y, m->feat[0], m->feat[n - 1], m->full[0], m->full[n - 1],
-                               cfg->model.out_features,
-                               cfg, k0, k1, err))
-        return 1;
-    if (a->verbose)
-        fprintf(stderr,
-                "dfm match: %s (%d vertices) -> %s (%d vertices) with %s: read + model %.0f ms, operators %.0f ms, "
-                "features %.0f ms, map %.0f ms%s, total %.0f ms\n",
-                a->src, m->src->nv, a->tgt, m->tgt->nv, a->model, t1 - t0, t2 - t1, t3 - t2, dfm_now_ms() - t3,
-                k1 > 0 ? " (with ZoomOut)" : "", dfm_now_ms() - t0);
-    return 0;
 }
 
 // The mean geodesic error of the map against ground-truth files; printed on stdout.
@@ -274,8 +99,7 @@ static int pointmap_option(const CliOption *o, const char *value, DfmError *err)
 }
 
 int cmd_match(int argc, char **argv) {
-    MatchArgs a = {.pointmap = -1, .k = -1, .k0 = -1, .k1 = -1, .step = 5, .w_orient = fmap_axiomatic_defaults().w_orient,
-                   .mwp_params = fmap_mwp_defaults()};
+    MatchArgs a = match_args_defaults();
     const char *out = NULL, *gt[2] = {NULL, NULL}, *render = NULL, *fmap_out = NULL;
     CliKRange zr = {0};
     VizPairImageOptions vopt = viz_pair_image_defaults();
@@ -433,7 +257,7 @@ int cmd_match(int argc, char **argv) {
     DfmError err = {0};
     Matched m;
     memset(&m, 0, sizeof m);
-    int rc = a.model ? run_model(&m, &a, &err) : run_axiomatic(&m, &a, &err);
+    int rc = match_run(&m, &a, &err);
     if (!rc && gt_src && check_gt(&m, gt_src, gt_tgt, &err)) rc = 1;
     if (!rc && write_map(out, m.map, m.src->nv, &err)) rc = 1;
     if (!rc && fmap_out) {

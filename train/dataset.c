@@ -221,6 +221,34 @@ int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *e
     return 0;
 }
 
+int dataset_from_meshes(Dataset *ds, const Mesh *const *meshes, const char *const *names, int n, DfmError *err) {
+    memset(ds, 0, sizeof *ds);
+    if (n < 1) return dfm_error_set(err, "dataset_from_meshes: no meshes given");
+    snprintf(ds->dir, sizeof ds->dir, ".");
+    ds->shapes = calloc((size_t)n, sizeof *ds->shapes);
+    ds->train = malloc((size_t)n * sizeof *ds->train);
+    ds->test = malloc((size_t)n * sizeof *ds->test);
+    if (!ds->shapes || !ds->train || !ds->test) {
+        dataset_free(ds, NULL);
+        return dfm_error_set(err, "dataset: out of memory");
+    }
+    ds->n = ds->n_train = ds->n_test = n;
+    for (int i = 0; i < n; i++) {
+        Shape *s = &ds->shapes[i];
+        snprintf(s->name, sizeof s->name, "%s", names[i]);
+        snprintf(s->path, sizeof s->path, "%s", names[i]);
+        ds->train[i] = ds->test[i] = i;
+        int rc = mesh_copy(&s->mesh, meshes[i]) ? dfm_error_set(err, "%s: out of memory", names[i])
+                                                  : mesh_normalize(&s->mesh, &s->norm, err);
+        if (rc) {
+            dataset_free(ds, NULL);
+            return -1;
+        }
+        s->loaded = true;
+    }
+    return 0;
+}
+
 void dataset_free(Dataset *ds, const OpsProvider *ops) {
     for (int i = 0; ds->shapes && i < ds->n; i++) {
         Shape *s = &ds->shapes[i];

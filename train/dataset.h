@@ -90,6 +90,11 @@ int dataset_open(Dataset *ds, const char *dir, const char *train_list, const cha
 // (both splits are all shapes). Checks that each path names an existing .off/.obj/.ply file
 // (dataset_load refuses one that is not a regular file).
 int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *err);
+// A dataset of meshes in memory (n ≥ 1, validated as mesh_read leaves them), in argument
+// order: shape i is a copy of meshes[i], centred and scaled to unit area as dataset_load does
+// for a file, named names[i] (also its path in messages), already loaded; no ground truth, no
+// split lists.
+int dataset_from_meshes(Dataset *ds, const Mesh *const *meshes, const char *const *names, int n, DfmError *err);
 void dataset_free(Dataset *ds, const OpsProvider *ops);
 int dataset_find(const Dataset *ds, const char *name);  // index of the first shape so named, or -1
 

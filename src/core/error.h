@@ -12,10 +12,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct DfmError {
-    bool failed;
-    char msg[1024];
-} DfmError;
+// DfmError { bool failed; char msg[1024]; } is defined in the public header (libdfm's API
+// passes it through unchanged).
+#include "dfm/common.h"
 
 // Records a printf-style message if no error is recorded yet. Always returns -1 so
 // callers can write `return dfm_error_set(err, ...);`. `err` may be NULL. A message longer

@@ -46,7 +46,7 @@ TARGETS=(
      src/core/csr.c src/geom/sparse.c src/geom/op_cache_file.c||tests/fuzz/seeds/op_cache/*"
 )
 CFLAGS=(-std=c17 -O1 -g -fno-omit-frame-pointer -Wall -Wextra -Werror
-        -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -Isrc -I. -Itests/fuzz
+        -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -Isrc -Iinclude -I. -Itests/fuzz
         -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
 
 export ASAN_OPTIONS=${FUZZ_ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:halt_on_error=1}
