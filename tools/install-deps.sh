@@ -9,6 +9,7 @@ PKGS=(
   libcyaml-dev libyaml-dev libpng-dev libcmocka-dev
   clang libclang-rt-14-dev
   python3-numpy python3-scipy python3-torch
+  python3-pytest python3-venv python3-pip python3-setuptools python3-wheel
 )
 missing=()
 for p in "${PKGS[@]}"; do

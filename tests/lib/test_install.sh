@@ -60,11 +60,11 @@ MESH=$F/off/tr_reg_080.off
 "$T/eigen_hks" "$MESH" 30 > "$T/eh.txt" 2> "$T/eh.err"
 check "eigen_hks runs" "[ \$? -eq 0 ]" || cat "$T/eh.err"
 cat "$T/eh.txt"
-# The 8 printed eigenvalues against scipy's (eigsh on the same unit-area mesh): relative 1e-6
-# (the first, ~0, absolutely).
+# The 8 printed eigenvalues (%.6g) against scipy's (eigsh on the same unit-area mesh): relative
+# 1e-5, the printed precision (the first, ~0, absolutely).
 check "eigenvalues = scipy's" "awk 'NR == FNR && !/^#/ {ref[++n] = \$1; next}
   FNR == 1 {for (i = 1; i <= NF; i++) if (\$i == \"eigenvalues:\") s = i; for (j = 1; j <= 8; j++) {
-    v = \$(s + j); r = ref[j]; d = v - r; if (d < 0) d = -d; if (j == 1 ? d > 1e-9 : d > 1e-6 * r) bad = 1 }}
+    v = \$(s + j); r = ref[j]; d = v - r; if (d < 0) d = -d; if (j == 1 ? d > 1e-9 : d > 1e-5 * r) bad = 1 }}
   END {exit bad || !s}' '$S/tests/geom/ref/faust_r_080_evals_k128.txt' '$T/eh.txt'"
 check "HKS printed (16 positive, non-increasing values)" "awk 'FNR == 2 {for (i = 5; i <= NF; i++) {if (\$i <= 0 || (i > 5 && \$i > p)) bad = 1; p = \$i; n++}}
   END {exit bad || n != 16}' '$T/eh.txt'"

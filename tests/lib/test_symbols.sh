@@ -11,9 +11,9 @@ T=$(mktemp -d /tmp/dfm_test_symbols.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 fail=0
 check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fail=1; fi; }
-# Declared: each "DFM_API <type> <name>(" of the headers (a declaration may span lines: the
-# name is the identifier right before the first parenthesis).
-cat "$INC"/*.h | tr '\n' ' ' | grep -oE 'DFM_API [^;{(]*\(' | sed -E 's/.*[^A-Za-z0-9_]([A-Za-z_][A-Za-z0-9_]*) *\($/\1/' \
+# Declared: each "DFM_API <type> <name>(" of the headers outside preprocessor lines (a
+# declaration may span lines: the name is the identifier right before the first parenthesis).
+grep -hv '^#' "$INC"/*.h | tr '\n' ' ' | grep -oE 'DFM_API [^;{(]*\(' | sed -E 's/.*[^A-Za-z0-9_]([A-Za-z_][A-Za-z0-9_]*) *\($/\1/' \
   | sort -u > "$T/declared"
 filter() { grep -vE '^(_init|_fini|_edata|_end|__bss_start|\.gomp_critical_user_.*)$' | sort -u; }
 nm -D --defined-only "$SO" | awk 'NF >= 3 {print $3}' | filter > "$T/so"
@@ -26,7 +26,7 @@ check "libdfm.a defines exactly the declared functions as globals" "diff '$T/dec
 # The check can fail: an internal function is hidden (not exported) but present.
 check "internal functions are inside but hidden (mesh_read is not exported)" \
   "nm '$SO' | grep -q ' t mesh_read$' && ! grep -qx mesh_read '$T/so'"
-# Each public header compiles on its own, as C17 and as C++ is not claimed.
+# Each public header compiles on its own.
 for h in "$INC"/*.h; do
   printf '#include "dfm/%s"\n' "$(basename "$h")" > "$T/one.c"
   check "$(basename "$h") compiles alone (-std=c17 -Wall -Wextra -Wpedantic -Werror)" \
