@@ -159,6 +159,8 @@ foreach(src ${TEST_C})
   target_include_directories(${name} PRIVATE tests ${CMAKE_SOURCE_DIR})
   if(name MATCHES "_f64$")
     target_link_libraries(${name} PRIVATE dfm_learn_f64 dfm_viz PkgConfig::CMOCKA)
+  elseif(name STREQUAL "test_api")  # libdfm's public API, linked as a user links it
+    target_link_libraries(${name} PRIVATE dfm_shared PkgConfig::CMOCKA ${M_LIBRARY})
   else()
     target_link_libraries(${name} PRIVATE dfm_train PkgConfig::CMOCKA)
   endif()

@@ -53,21 +53,25 @@ DFM_API void dfm_mesh_free(DfmMesh *mesh) {
     free(mesh);
 }
 
-DFM_API int dfm_mesh_num_vertices(const DfmMesh *mesh) { return mesh->m.nv; }
-DFM_API int dfm_mesh_num_faces(const DfmMesh *mesh) { return mesh->m.nf; }
+DFM_API int dfm_mesh_num_vertices(const DfmMesh *mesh) { return mesh ? mesh->m.nv : 0; }
+DFM_API int dfm_mesh_num_faces(const DfmMesh *mesh) { return mesh ? mesh->m.nf : 0; }
 
 DFM_API void dfm_mesh_vertices(double *verts, const DfmMesh *mesh) {
-    memcpy(verts, mesh->m.verts, sizeof(double) * 3 * (size_t)mesh->m.nv);
+    if (verts && mesh) memcpy(verts, mesh->m.verts, sizeof(double) * 3 * (size_t)mesh->m.nv);
 }
 
 DFM_API void dfm_mesh_faces(int *faces, const DfmMesh *mesh) {
-    memcpy(faces, mesh->m.faces, sizeof(int) * 3 * (size_t)mesh->m.nf);
+    if (faces && mesh) memcpy(faces, mesh->m.faces, sizeof(int) * 3 * (size_t)mesh->m.nf);
 }
 
-DFM_API int dfm_mesh_normalize(DfmMesh *mesh, DfmError *err) { return mesh_normalize(&mesh->m, NULL, err); }
+DFM_API int dfm_mesh_normalize(DfmMesh *mesh, DfmError *err) {
+    if (!mesh) return dfm_error_set(err, "dfm_mesh_normalize: mesh is NULL");
+    return mesh_normalize(&mesh->m, NULL, err);
+}
 
-DFM_API double dfm_mesh_area(const DfmMesh *mesh) { return mesh_area(&mesh->m); }
+DFM_API double dfm_mesh_area(const DfmMesh *mesh) { return mesh ? mesh_area(&mesh->m) : 0; }
 
 DFM_API int dfm_mesh_write_off(const char *path, const DfmMesh *mesh, DfmError *err) {
+    if (!path || !mesh) return dfm_error_set(err, "dfm_mesh_write_off: path and mesh must not be NULL");
     return mesh_write_off(path, &mesh->m, err);
 }

@@ -27,8 +27,8 @@ DFM_API void dfm_model_free(DfmModel *model) {
     free(model);
 }
 
-DFM_API int dfm_model_num_features(const DfmModel *model) { return model->pm.cfg.model.out_features; }
-DFM_API int dfm_model_num_eigenpairs(const DfmModel *model) { return model->pm.cfg.model.k_eig; }
+DFM_API int dfm_model_num_features(const DfmModel *model) { return model ? model->pm.cfg.model.out_features : 0; }
+DFM_API int dfm_model_num_eigenpairs(const DfmModel *model) { return model ? model->pm.cfg.model.k_eig : 0; }
 
 DFM_API int dfm_model_features(float *features, DfmModel *model, const DfmMesh *mesh, int flags, DfmError *err) {
     if (!features || !model || !mesh) return dfm_error_set(err, "dfm_model_features: a NULL argument");

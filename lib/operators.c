@@ -16,6 +16,7 @@ static int laplacian(SparseD *L, double *mass, const Mesh *m, DfmError *err) {
 }
 
 DFM_API int dfm_laplacian_nnz(const DfmMesh *mesh, DfmError *err) {
+    if (!mesh) return dfm_error_set(err, "dfm_laplacian_nnz: mesh is NULL");
     double *mass = malloc(sizeof(double) * (size_t)mesh->m.nv);
     if (!mass) return dfm_error_set(err, "dfm_laplacian_nnz: out of memory (%d vertices)", mesh->m.nv);
     SparseD L;
@@ -27,6 +28,7 @@ DFM_API int dfm_laplacian_nnz(const DfmMesh *mesh, DfmError *err) {
 }
 
 DFM_API int dfm_laplacian(int *row_ptr, int *cols, double *vals, double *mass, const DfmMesh *mesh, DfmError *err) {
+    if (!row_ptr || !cols || !vals || !mass || !mesh) return dfm_error_set(err, "dfm_laplacian: a NULL argument");
     SparseD L;
     if (laplacian(&L, mass, &mesh->m, err)) return -1;
     memcpy(row_ptr, L.rowptr, sizeof(int) * ((size_t)L.rows + 1));
@@ -37,6 +39,7 @@ DFM_API int dfm_laplacian(int *row_ptr, int *cols, double *vals, double *mass, c
 }
 
 DFM_API int dfm_eigenbasis(double *evals, double *evecs, double *mass, const DfmMesh *mesh, int k, DfmError *err) {
+    if (!evals || !evecs || !mesh) return dfm_error_set(err, "dfm_eigenbasis: evals, evecs and mesh must not be NULL");
     const int nv = mesh->m.nv;
     if (k < 1 || k >= nv)
         return dfm_error_set(err, "dfm_eigenbasis: k = %d eigenpairs of a mesh with %d vertices: need 1 <= k < V", k,

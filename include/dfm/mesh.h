@@ -24,7 +24,7 @@ DFM_API DfmMesh *dfm_mesh_from_arrays(const double *verts, int nv, const int *fa
 
 DFM_API void dfm_mesh_free(DfmMesh *mesh);
 
-// V and F (after validation: F may be below the file's face count, V never changes).
+// V and F (after validation: F may be below the file's face count, V never changes); 0 for NULL.
 DFM_API int dfm_mesh_num_vertices(const DfmMesh *mesh);
 DFM_API int dfm_mesh_num_faces(const DfmMesh *mesh);
 
