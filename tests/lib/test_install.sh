@@ -47,8 +47,9 @@ cmake -S "$S/examples" -B "$T/cmk" -DCMAKE_PREFIX_PATH="$P" -DCMAKE_C_FLAGS="$XF
   cmake --build "$T/cmk" > "$T/cmkb.log" 2>&1
 check "examples/CMakeLists.txt: find_package(dfm) and dfm::dfm build both examples" \
   "[ \$? -eq 0 ] && [ -x '$T/cmk/match_meshes' ] && [ -x '$T/cmk/eigen_hks' ]" || cat "$T/cmk.log" "$T/cmkb.log"
-check "the shared examples need libdfm.so.0" "readelf -d '$T/eigen_hks' | grep -q 'NEEDED.*libdfm.so.0'"
-check "the static example does not" "! readelf -d '$T/eigen_hks_static' | grep -q 'libdfm'"
+readelf -d "$T/eigen_hks" > "$T/dyn.txt" 2>&1; readelf -d "$T/eigen_hks_static" > "$T/dyn_static.txt" 2>&1
+check "the shared examples need libdfm.so.0" "grep -q 'NEEDED.*libdfm.so.0' '$T/dyn.txt'"
+check "the static example does not" "! grep -q 'libdfm' '$T/dyn_static.txt'"
 
 F=$DATA/FAUST_r
 if [ ! -f "$F/off/tr_reg_080.off" ]; then

@@ -24,8 +24,11 @@ check "every declared function is defined in the headers' own prefix (dfm_)" "! 
 check "libdfm.so exports exactly the declared functions" "diff '$T/declared' '$T/so'"
 check "libdfm.a defines exactly the declared functions as globals" "diff '$T/declared' '$T/a'"
 # The check can fail: an internal function is hidden (not exported) but present.
+# (nm's output goes to a file first: grep -q stops reading early, and under pipefail the
+# SIGPIPE of nm would fail the check.)
+nm "$SO" > "$T/all"
 check "internal functions are inside but hidden (mesh_read is not exported)" \
-  "nm '$SO' | grep -q ' t mesh_read$' && ! grep -qx mesh_read '$T/so'"
+  "grep -q ' t mesh_read$' '$T/all' && ! grep -qx mesh_read '$T/so'"
 # Each public header compiles on its own.
 for h in "$INC"/*.h; do
   printf '#include "dfm/%s"\n' "$(basename "$h")" > "$T/one.c"
