@@ -348,7 +348,8 @@ int main(int argc, char **argv) {
         for (size_t i = 0; i < (size_t)x.m.nv * P; i++) tfx->data[i] = (real)fx[i];
         for (size_t i = 0; i < (size_t)y.m.nv * P; i++) tfy->data[i] = (real)fy[i];
         SurfmnetWeights w = fmap_surfmnet_default_weights();
-        SurfmnetShape sx = {x.evecs, KBIG, x.mass, x.evals, tfx}, sy = {y.evecs, KBIG, y.mass, y.evals, tfy};
+        SurfmnetShape sx = {{.nv = x.m.nv, .ld = KBIG, .evecs = x.evecs, .mass = x.mass, .evals = x.evals}, tfx},
+                      sy = {{.nv = y.m.nv, .ld = KBIG, .evecs = y.evecs, .mass = y.mass, .evals = y.evals}, tfy};
         enum { NREP_S = 11 };
         double ts[NREP_S];
         SurfmnetTerms tm = {0};
@@ -388,7 +389,8 @@ int main(int argc, char **argv) {
             int ok = 1;
             for (int r = 0; r < NREP_SK && ok; r++) {
                 int n1 = fmap_coupling_sample(sx, x.m.nv, ns[q], &rng), n2 = fmap_coupling_sample(sy, y.m.nv, ns[q], &rng);
-                SinkhornShape shx = {x.evecs, x.m.nv, KBIG, sx, n1}, shy = {y.evecs, y.m.nv, KBIG, sy, n2};
+                SinkhornShape shx = {{.nv = x.m.nv, .ld = KBIG, .evecs = x.evecs}, sx, n1},
+                              shy = {{.nv = y.m.nv, .ld = KBIG, .evecs = y.evecs}, sy, n2};
                 graph_reset(&gr);
                 params_zero_grad(&ps);
                 double s0 = dfm_now_ms();

@@ -98,7 +98,7 @@ static Tensor *build_couple(const LossTermInputs *in, double w, double *value) {
         int *idx = arena_alloc(&g->arena, sizeof(int) * (size_t)nv);
         if (!idx) return graph_fail(g, "loss couple", NULL, NULL, "out of memory");
         int got = fmap_coupling_sample(idx, nv, n, in->data_rng);
-        cs[t] = (CouplingShape){sd[t]->ops.evecs, nv, sd[t]->ops.k, sd[t]->ops.mass, idx, got};
+        cs[t] = (CouplingShape){.basis = pipeline_basis(sd[t]), .samples = idx, .n = got};
     }
     double tau = in->cfg->loss.tau;
     Tensor *l = fmap_loss_coupling(g, in->cxy, in->fx, in->fy, &cs[0], &cs[1], tau);
@@ -141,7 +141,7 @@ static Tensor *build_sinkhorn(const LossTermInputs *in, double w, double *value)
         int *idx = arena_alloc(&g->arena, sizeof(int) * (size_t)nv);
         if (!idx) return graph_fail(g, "loss sinkhorn", NULL, NULL, "out of memory");
         int got = fmap_coupling_sample(idx, nv, n, in->data_rng);
-        ss[t] = (SinkhornShape){sd[t]->ops.evecs, nv, sd[t]->ops.k, idx, got};
+        ss[t] = (SinkhornShape){.basis = pipeline_basis(sd[t]), .samples = idx, .n = got};
     }
     double eps = in->cfg->loss.sinkhorn_eps;
     int it = in->cfg->loss.sinkhorn_iters;

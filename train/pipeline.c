@@ -75,33 +75,22 @@ int pipeline_shape_prepare(ShapeData *sd, const Dataset *ds, int i, const DfmCon
     sd->input = cached ? cache->input[i] : malloc((size_t)V * (size_t)sd->c_in * sizeof *sd->input);
     sd->input_owned = !cached;
     sd->evecs_mass_k = malloc((size_t)V * (size_t)k * sizeof *sd->evecs_mass_k);
-    double *tmp = NULL;
     if (!rc && (!sd->input || !sd->evecs_mass_k)) rc = dfm_error_set(err, "shape '%s': out of memory", sd->shape->name);
     if (!rc) {
         for (int v = 0; v < V; v++)
             for (int c = 0; c < k; c++)
                 sd->evecs_mass_k[(size_t)v * k + c] = (real)(sd->ops.mass[v] * sd->ops.evecs[(size_t)v * sd->ops.k + c]);
+        // The network's input (nn/input_features.h; a training step rotates xyz itself).
         if (cached) {
             // computed by an earlier call
         } else if (cfg->model.input == CFG_INPUT_XYZ) {
-            for (size_t q = 0; q < (size_t)V * 3; q++) sd->input[q] = (real)m->verts[q];
+            input_features_xyz(sd->input, m->verts, V, XYZ_ROTATE_NONE, NULL, NULL);
+        } else if (cfg->model.input == CFG_INPUT_HKS) {
+            rc = input_features_hks(sd->input, sd->ops.evals, sd->ops.evecs, V, sd->ops.k, cfg->model.n_descr, err);
         } else {
-            int T = cfg->model.n_descr;
-            tmp = malloc((size_t)V * (size_t)T * sizeof *tmp);
-            if (!tmp) {
-                rc = dfm_error_set(err, "shape '%s': out of memory", sd->shape->name);
-            } else if (cfg->model.input == CFG_INPUT_HKS) {
-                double times[512];
-                geom_hks_default_times(times, T);
-                rc = geom_hks(tmp, sd->ops.evals, sd->ops.evecs, V, sd->ops.k, times, T, err);
-            } else {
-                rc = geom_wks(tmp, sd->ops.evals, sd->ops.evecs, V, sd->ops.k, T, err);
-            }
-            if (!rc)
-                for (size_t q = 0; q < (size_t)V * T; q++) sd->input[q] = (real)tmp[q];
+            rc = input_features_wks(sd->input, sd->ops.evals, sd->ops.evecs, V, sd->ops.k, cfg->model.n_descr, err);
         }
     }
-    free(tmp);
     if (!rc && cache && !cached) {
         cache->input[i] = sd->input;  // the cache owns it from now on
         sd->input_owned = false;

@@ -36,6 +36,12 @@ void random_rotation_y(double R[9], Rng *rng) {
 void input_features_xyz(real *out, const double *verts, int nv, XyzRotation rot, Rng *rng,
                         double R_out[9]) {
     double R[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+    if (rot == XYZ_ROTATE_NONE) {  // the coordinates themselves (1·x + 0·y + 0·z turns −0 into +0)
+        for (size_t q = 0; q < (size_t)nv * 3; q++) out[q] = (real)verts[q];
+        if (R_out)
+            for (int i = 0; i < 9; i++) R_out[i] = R[i];
+        return;
+    }
     if (rot == XYZ_ROTATE_SO3) random_rotation_so3(R, rng);
     if (rot == XYZ_ROTATE_Y) random_rotation_y(R, rng);
     for (int i = 0; i < nv; i++)

@@ -611,8 +611,8 @@ static void check_fmap_loss_coupling(Rng *rng) {
     for (int v = 0; v < 12; v++) c->mt[v] = 0.5 + rng_uniform(rng);
     for (int i = 0; i < 10; i++) c->ss[i] = (3 * i + 1) % 15;
     for (int i = 0; i < 8; i++) c->st[i] = (5 * i + 2) % 12;
-    c->src = (CouplingShape){c->phs, 15, 5, c->ms, c->ss, 10};
-    c->tgt = (CouplingShape){c->pht, 12, 5, c->mt, c->st, 8};
+    c->src = (CouplingShape){.basis = {.nv = 15, .ld = 5, .evecs = c->phs, .mass = c->ms}, .samples = c->ss, .n = 10};
+    c->tgt = (CouplingShape){.basis = {.nv = 12, .ld = 5, .evecs = c->pht, .mass = c->mt}, .samples = c->st, .n = 8};
     ParamSet ps;
     params_init(&ps);
     Tensor *in[3] = {rand_input(&ps, 4, 4, rng, 0), rand_input(&ps, 15, 3, rng, 0.1), rand_input(&ps, 12, 3, rng, 0.1)};
@@ -666,8 +666,8 @@ static void check_fmap_loss_sinkhorn(Rng *rng) {
     fill_normal(c->phy, 12 * 4, rng);
     for (int i = 0; i < 9; i++) c->sx[i] = (3 * i + 1) % 14;
     for (int i = 0; i < 7; i++) c->sy[i] = (5 * i + 2) % 12;
-    c->x = (SinkhornShape){c->phx, 14, 4, c->sx, 9};
-    c->y = (SinkhornShape){c->phy, 12, 4, c->sy, 7};
+    c->x = (SinkhornShape){.basis = {.nv = 14, .ld = 4, .evecs = c->phx}, .samples = c->sx, .n = 9};
+    c->y = (SinkhornShape){.basis = {.nv = 12, .ld = 4, .evecs = c->phy}, .samples = c->sy, .n = 7};
     ParamSet ps;
     params_init(&ps);
     Tensor *in[1] = {rand_input(&ps, 4, 4, rng, 0)};

@@ -36,13 +36,14 @@ static Tensor *coupling_fn(Graph *g, Tensor *const *in, int n_in, void *ctx) {
         return fmap_loss_coupling(g, in[0], in[1], in[2], &cs->src, &cs->tgt, cs->tau);
     }
     // A = Φᵀ M F on both shapes, then C_src→tgt from the FM layer.
-    int k = cs->src.ld, P = in[0]->cols;
+    int k = cs->src.basis.ld, P = in[0]->cols;
     Tensor *em[2];
     const CouplingShape *sh[2] = {&cs->src, &cs->tgt};
     for (int t = 0; t < 2; t++) {
-        em[t] = graph_tensor(g, sh[t]->nv, k, "em");
-        for (int v = 0; v < sh[t]->nv; v++)
-            for (int q = 0; q < k; q++) em[t]->data[v * k + q] = sh[t]->mass[v] * sh[t]->evecs[v * sh[t]->ld + q];
+        const FmapBasis *b = &sh[t]->basis;
+        em[t] = graph_tensor(g, b->nv, k, "em");
+        for (int v = 0; v < b->nv; v++)
+            for (int q = 0; q < k; q++) em[t]->data[v * k + q] = b->mass[v] * b->evecs[v * b->ld + q];
     }
     (void)P;
     Tensor *a = ag_matmul(g, em[0], in[0], 1, 0), *b = ag_matmul(g, em[1], in[1], 1, 0);
@@ -53,7 +54,7 @@ static Tensor *coupling_fn(Graph *g, Tensor *const *in, int n_in, void *ctx) {
 
 // L by the definition, dense: all-pairs softmax over the src sample, residual on the tgt sample.
 static double coupling_direct(const double *c, const double *fs, const double *ft, int P, const Case *cs) {
-    int k = cs->src.ld, n = cs->tgt.n, s = cs->src.n;
+    int k = cs->src.basis.ld, n = cs->tgt.n, s = cs->src.n;
     double loss = 0;
     for (int i = 0; i < n; i++) {
         int vi = cs->tgt.samples[i];
@@ -70,13 +71,13 @@ static double coupling_direct(const double *c, const double *fs, const double *f
         double ss = 0;
         for (int q = 0; q < k; q++) {
             double lhs = 0, rhs = 0;
-            for (int l = 0; l < k; l++) lhs += cs->tgt.evecs[vi * k + l] * c[l * k + q];
-            for (int j = 0; j < s; j++) rhs += exp(logits[j] - mx) / z * cs->src.evecs[cs->src.samples[j] * k + q];
+            for (int l = 0; l < k; l++) lhs += cs->tgt.basis.evecs[vi * k + l] * c[l * k + q];
+            for (int j = 0; j < s; j++) rhs += exp(logits[j] - mx) / z * cs->src.basis.evecs[cs->src.samples[j] * k + q];
             ss += (lhs - rhs) * (lhs - rhs);
         }
-        loss += cs->tgt.mass[vi] * ss;
+        loss += cs->tgt.basis.mass[vi] * ss;
     }
-    return loss * cs->tgt.nv / n;
+    return loss * cs->tgt.basis.nv / n;
 }
 
 typedef struct Fixture {
@@ -101,8 +102,10 @@ static void fixture_free(Fixture *fx) {
 }
 
 static Case case_of(const Fixture *fx, int ns, int nt, double tau) {
-    Case cs = {.src = {fx->phs, fx->nv, fx->k, fx->ms, fx->samp_s, ns < fx->nv ? ns : fx->nv},
-               .tgt = {fx->pht, fx->nv, fx->k, fx->mt, fx->samp_t, nt < fx->nv ? nt : fx->nv},
+    Case cs = {.src = {{.nv = fx->nv, .ld = fx->k, .evecs = fx->phs, .mass = fx->ms}, fx->samp_s,
+                       ns < fx->nv ? ns : fx->nv},
+               .tgt = {{.nv = fx->nv, .ld = fx->k, .evecs = fx->pht, .mass = fx->mt}, fx->samp_t,
+                       nt < fx->nv ? nt : fx->nv},
                .tau = tau};
     return cs;
 }
@@ -221,7 +224,8 @@ static void test_permuted_copy(void **state) {
     for (int i = 0; i < nv; i++)
         for (int d = 0; d < P; d++) ft->data[i * P + d] = fs->data[perm[i] * P + d];
     for (int i = 0; i < k * k; i++) c->data[i] = (i % (k + 1) == 0);
-    CouplingShape src = {phs, nv, k, ms, all, nv}, tgt = {pht, nv, k, mt, all, nv};
+    CouplingShape src = {.basis = {.nv = nv, .ld = k, .evecs = phs, .mass = ms}, .samples = all, .n = nv},
+                  tgt = {.basis = {.nv = nv, .ld = k, .evecs = pht, .mass = mt}, .samples = all, .n = nv};
     Graph g;
     graph_init(&g, 0, 1);
     Tensor *l = fmap_loss_coupling(&g, c, fs, ft, &src, &tgt, 0.01);

@@ -114,8 +114,8 @@ static void test_values_match_formulas(void **state) {
 
     // The SURFMNet total is the weighted sum, and the terms are reported.
     SurfmnetWeights w = {.bij = 2, .orth = 3, .lap = 5, .desc = 7, .lap_scale = 0, .sub_pre = 1};
-    SurfmnetShape sx = {phx, k, mx, evx, graph_const(&g, nv, p, fx)};
-    SurfmnetShape sy = {phy, k, my, evy, graph_const(&g, nv, p, fy)};
+    SurfmnetShape sx = {{.nv = nv, .ld = k, .evecs = phx, .mass = mx, .evals = evx}, graph_const(&g, nv, p, fx)};
+    SurfmnetShape sy = {{.nv = nv, .ld = k, .evecs = phy, .mass = my, .evals = evy}, graph_const(&g, nv, p, fy)};
     SurfmnetTerms terms;
     Tensor *tot = fmap_loss_surfmnet(&g, txy, tyx, &sx, &sy, &w, NULL, &terms);
     assert_non_null(tot);
@@ -321,8 +321,8 @@ static Tensor *chain_loss(Graph *g, Tensor *const *in, int n, void *ctx) {
     opt.mu = cc->mask == FMAP_MASK_RESOLVENT ? 1.0 : 1e-2;
     Tensor *cxy, *cyx;
     if (fmap_layer_both(g, a, b, cc->evx, cc->evy, opt, &cxy, &cyx) != 0) return NULL;
-    SurfmnetShape sx = {cc->phx, cc->k, cc->mx, cc->evx, in[0]};
-    SurfmnetShape sy = {cc->phy, cc->k, cc->my, cc->evy, in[1]};
+    SurfmnetShape sx = {{.nv = cc->nv, .ld = cc->k, .evecs = cc->phx, .mass = cc->mx, .evals = cc->evx}, in[0]};
+    SurfmnetShape sy = {{.nv = cc->nv, .ld = cc->k, .evecs = cc->phy, .mass = cc->my, .evals = cc->evy}, in[1]};
     Rng rng;
     rng_seed(&rng, 77);  // the same descriptor subset on every call
     return fmap_loss_surfmnet(g, cxy, cyx, &sx, &sy, &cc->w, &rng, NULL);
@@ -425,8 +425,8 @@ static void test_permuted_copy_exact_map_is_free(void **state) {
 
     Graph g;
     graph_init(&g, 0, 1);
-    SurfmnetShape sx = {phx, k, mx, evals, graph_const(&g, nv, p, fx)};
-    SurfmnetShape sy = {phy, k, my, evals, graph_const(&g, nv, p, fy)};
+    SurfmnetShape sx = {{.nv = nv, .ld = k, .evecs = phx, .mass = mx, .evals = evals}, graph_const(&g, nv, p, fx)};
+    SurfmnetShape sy = {{.nv = nv, .ld = k, .evecs = phy, .mass = my, .evals = evals}, graph_const(&g, nv, p, fy)};
     SurfmnetWeights w = {.bij = 1, .orth = 1, .lap = 1, .desc = 1, .lap_scale = 0, .sub_pre = 1};
     SurfmnetTerms t;
     assert_non_null(fmap_loss_surfmnet(&g, graph_const(&g, k, k, cxy), graph_const(&g, k, k, cyx), &sx, &sy, &w, NULL, &t));

@@ -193,7 +193,7 @@ static void run_loss_gradcheck(int nv, int kx, int ky, int n1, int n2, double ep
     int *sx = malloc(sizeof(int) * n1), *sy = malloc(sizeof(int) * n2);
     for (int i = 0; i < n1; i++) sx[i] = (int)rng_below(&rng, nv);
     for (int i = 0; i < n2; i++) sy[i] = (int)rng_below(&rng, nv);
-    LossCase lc = {{phx, nv, big, sx, n1}, {phy, nv, big, sy, n2}, eps, iters};
+    LossCase lc = {{{.nv = nv, .ld = big, .evecs = phx}, sx, n1}, {{.nv = nv, .ld = big, .evecs = phy}, sy, n2}, eps, iters};
     ParamSet ps;
     params_init(&ps);
     Tensor *c = params_add(&ps, "C", ky, kx);
@@ -251,7 +251,8 @@ static void test_permuted_copy(void **state) {
     assert_int_equal(fmap_C_from_pointmap(cstar, perm, k, k, &bx, &by, &err), 0);
     for (int i = 0; i < k * k; i++) noise[i] = rng_normal(&rng);
     // C* is C_xy (pointmap.h: C_xy = Φ_y⁺ Π_yx Φ_x), so x is the row side of the loss.
-    SinkhornShape sx = {x.evecs, nv, BLOB_KEIG, all, nv}, sy = {y.evecs, nv, BLOB_KEIG, all, nv};
+    SinkhornShape sx = {{.nv = nv, .ld = BLOB_KEIG, .evecs = x.evecs}, all, nv},
+                  sy = {{.nv = nv, .ld = BLOB_KEIG, .evecs = y.evecs}, all, nv};
     Graph g;
     graph_init(&g, 0, 1);
     double sig[] = {0.0, 0.01, 0.03, 0.1, 0.3}, eps[] = {1e-3, 0.02};
@@ -281,7 +282,7 @@ static void test_permuted_copy(void **state) {
     // The samples need not be in corresponding order: S_y = all vertices reversed.
     int *rev = malloc(sizeof(int) * nv);
     for (int v = 0; v < nv; v++) rev[v] = nv - 1 - v;
-    SinkhornShape sr = {y.evecs, nv, BLOB_KEIG, rev, nv};
+    SinkhornShape sr = {{.nv = nv, .ld = BLOB_KEIG, .evecs = y.evecs}, rev, nv};
     real cd[20 * 20];
     for (int i = 0; i < k * k; i++) cd[i] = (real)cstar[i];
     Tensor *l = fmap_loss_sinkhorn(&g, graph_const(&g, k, k, cd), &sx, &sr, 1e-3, 10);
@@ -302,7 +303,8 @@ static void test_errors(void **state) {
     double phi[80], m[20];
     random_basis(phi, m, nv, k, &rng);
     int s[5] = {0, 3, 5, 7, 9}, bad[5] = {0, 3, 5, 7, 20}, one[5] = {2, 2, 2, 2, 2};
-    SinkhornShape a = {phi, nv, k, s, 5}, b = {phi, nv, k, bad, 5}, o = {phi, nv, k, one, 5};
+    SinkhornShape a = {{.nv = nv, .ld = k, .evecs = phi}, s, 5}, b = {{.nv = nv, .ld = k, .evecs = phi}, bad, 5},
+                  o = {{.nv = nv, .ld = k, .evecs = phi}, one, 5};
     real c[16] = {0}, c5[25] = {0};
     for (int i = 0; i < 4; i++) c[i * 5] = 1;
     Graph g;

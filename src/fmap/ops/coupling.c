@@ -52,13 +52,13 @@ static int gather_normalised(real *out, real *nu, const Tensor *x, const int *id
 
 static void gather_basis(real *out, const CouplingShape *sh, int k) {
     for (int i = 0; i < sh->n; i++)
-        for (int c = 0; c < k; c++) out[(size_t)i * k + c] = (real)sh->evecs[(size_t)sh->samples[i] * sh->ld + c];
+        for (int c = 0; c < k; c++) out[(size_t)i * k + c] = (real)sh->basis.evecs[(size_t)sh->samples[i] * sh->basis.ld + c];
 }
 
 static int samples_ok(const CouplingShape *sh) {
-    if (!sh->samples || sh->n < 1 || sh->n > sh->nv) return 0;
+    if (!sh->samples || sh->n < 1 || sh->n > sh->basis.nv) return 0;
     for (int i = 0; i < sh->n; i++)
-        if (sh->samples[i] < 0 || sh->samples[i] >= sh->nv) return 0;
+        if (sh->samples[i] < 0 || sh->samples[i] >= sh->basis.nv) return 0;
     return 1;
 }
 
@@ -67,13 +67,13 @@ Tensor *fmap_loss_coupling(Graph *g, Tensor *c, Tensor *f_src, Tensor *f_tgt, co
     const char *name = OP_FMAP_LOSS_COUPLING.name;
     Tensor *req[3] = {c, f_src, f_tgt};
     if (!graph_inputs_ok(g, name, req, 3)) return NULL;
-    if (!src || !tgt || !src->evecs || !tgt->evecs || !tgt->mass)
+    if (!src || !tgt || !src->basis.evecs || !tgt->basis.evecs || !tgt->basis.mass)
         return graph_fail(g, name, c, f_src, "NULL input: src and tgt need evecs, tgt its mass");
     int k = c->rows, P = f_src->cols;
-    if (c->cols != k || k > src->ld || k > tgt->ld)
+    if (c->cols != k || k > src->basis.ld || k > tgt->basis.ld)
         return graph_fail(g, name, c, NULL, "C must be square (k, k) with k <= the number of eigenvectors");
     if (f_tgt->cols != P) return graph_fail(g, name, f_src, f_tgt, "the two feature tensors must have the same width");
-    if (f_src->rows != src->nv || f_tgt->rows != tgt->nv)
+    if (f_src->rows != src->basis.nv || f_tgt->rows != tgt->basis.nv)
         return graph_fail(g, name, f_src, f_tgt, "feature rows must equal each shape's vertex count");
     if (!samples_ok(src) || !samples_ok(tgt))
         return graph_fail(g, name, f_src, f_tgt, "vertex samples must be 1..nv ids in [0, nv)");
@@ -82,7 +82,7 @@ Tensor *fmap_loss_coupling(Graph *g, Tensor *c, Tensor *f_src, Tensor *f_tgt, co
     int n = tgt->n, s = src->n;
     CouplingSaved *sv = arena_calloc(&g->arena, sizeof *sv);
     if (!sv) return graph_fail(g, name, c, NULL, "out of memory");
-    sv->n = n, sv->s = s, sv->k = k, sv->P = P, sv->tau = tau, sv->w = (double)tgt->nv / n;
+    sv->n = n, sv->s = s, sv->k = k, sv->P = P, sv->tau = tau, sv->w = (double)tgt->basis.nv / n;
     sv->samp_src = src->samples, sv->samp_tgt = tgt->samples;
     Arena *a = &g->arena;
     sv->u = arena_alloc(a, sizeof(real) * (size_t)s * P);
@@ -107,7 +107,7 @@ Tensor *fmap_loss_coupling(Graph *g, Tensor *c, Tensor *f_src, Tensor *f_tgt, co
     }
     gather_basis(sv->phi_src, src, k);
     gather_basis(sv->phi_tgt, tgt, k);
-    for (int i = 0; i < n; i++) sv->m[i] = (real)tgt->mass[tgt->samples[i]];
+    for (int i = 0; i < n; i++) sv->m[i] = (real)tgt->basis.mass[tgt->samples[i]];
 
     // Π = softmax_rows(V̂ Ûᵀ / τ): the logits lie in [−1/τ, 1/τ], the row max is subtracted.
     real_gemm(CblasRowMajor, CblasNoTrans, CblasTrans, n, s, P, (real)(1.0 / tau), sv->v, P, sv->u, P, 0, sv->pi, s);

@@ -26,13 +26,13 @@
 #include "autograd/graph.h"
 #include "autograd/tensor.h"
 #include "core/rng.h"
+#include "fmap/pointmap.h"  // FmapBasis
 
-// One side of the coupling: the shape's basis and its vertex sample.
+// One side of the coupling: the shape's basis (fmap/pointmap.h: evecs (nv, ld) row-major, the
+// first k columns used; mass (nv), used on tgt only; evals unused) and its vertex sample.
 typedef struct CouplingShape {
-    const double *evecs;  // (nv, ld) row-major; the first k columns are used
-    int nv, ld;
-    const double *mass;   // (nv) lumped mass (used on tgt only)
-    const int *samples;   // (n) distinct vertex ids in [0, nv)
+    FmapBasis basis;
+    const int *samples;   // (n) distinct vertex ids in [0, basis.nv)
     int n;
 } CouplingShape;
 

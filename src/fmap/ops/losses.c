@@ -394,7 +394,7 @@ Tensor *fmap_loss_surfmnet(Graph *g, Tensor *cxy, Tensor *cyx, const SurfmnetSha
     }
     if (w->lap != 0.0) {
         if (!x || !y) return graph_fail(g, name, cxy, cyx, "the Laplacian term needs both shapes");
-        Tensor *t = fmap_loss_laplacian_commutativity(g, cxy, cyx, x->evals, y->evals, w->lap_scale);
+        Tensor *t = fmap_loss_laplacian_commutativity(g, cxy, cyx, x->basis.evals, y->basis.evals, w->lap_scale);
         if (!t) return NULL;
         tm.lap = (double)t->data[0];
         if (!(total = add_weighted(g, total, t, w->lap))) return NULL;
@@ -417,8 +417,9 @@ Tensor *fmap_loss_surfmnet(Graph *g, Tensor *cxy, Tensor *cyx, const SurfmnetSha
             n = p;
             for (int i = 0; i < p; i++) cols[i] = i;
         }
-        Tensor *ox = fmap_multiplication_operators(g, x->feat, x->evecs, x->big_k, x->mass, k, cols, n);
-        Tensor *oy = fmap_multiplication_operators(g, y->feat, y->evecs, y->big_k, y->mass, k, cols, n);
+        const FmapBasis *bx = &x->basis, *by = &y->basis;
+        Tensor *ox = fmap_multiplication_operators(g, x->feat, bx->evecs, bx->ld, bx->mass, k, cols, n);
+        Tensor *oy = fmap_multiplication_operators(g, y->feat, by->evecs, by->ld, by->mass, k, cols, n);
         Tensor *t = fmap_loss_descriptor_commutativity(g, cxy, cyx, ox, oy);
         if (!t) return NULL;
         double per = w->desc_mean_entries ? 1.0 / ((double)k * k) : 1.0;

@@ -16,6 +16,7 @@
 #include "autograd/graph.h"
 #include "autograd/tensor.h"
 #include "core/rng.h"
+#include "fmap/pointmap.h"  // FmapBasis
 #include "fmap/ops/multiplication_operators.h"  // the operators the descriptor term compares
 
 // Bijectivity: ‖C_xy C_yx − I‖² + ‖C_yx C_xy − I‖². Inputs (k, k) each. -> (1, 1)
@@ -75,12 +76,11 @@ typedef struct SurfmnetWeights {
 // w_desc = 1e5 with desc_mean_entries = 1, sub_pre = 0.2, lap_scale = 1 (raw eigenvalues).
 SurfmnetWeights fmap_surfmnet_default_weights(void);
 
-// One shape as the descriptor term needs it.
+// One shape as the Laplacian and descriptor terms need it: its basis (the one view of a
+// shape's spectrum, fmap/pointmap.h: evecs (V, ld ≥ k) row-major, mass (V), evals (≥ k)) and
+// its features.
 typedef struct SurfmnetShape {
-    const double *evecs;  // (V, big_k) row-major
-    int big_k;            // ≥ k
-    const double *mass;   // (V)
-    const double *evals;  // (≥ k)
+    FmapBasis basis;
     Tensor *feat;         // (V, P) descriptors (network features); NULL if w.desc == 0
 } SurfmnetShape;
 

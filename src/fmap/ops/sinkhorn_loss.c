@@ -28,23 +28,23 @@ const OpDesc OP_FMAP_LOSS_SINKHORN = {"fmap_loss_sinkhorn", sinkhorn_loss_backwa
 static int samples_ok(const SinkhornShape *s) {
     if (!s->samples || s->n < 1) return 0;
     for (int i = 0; i < s->n; i++)
-        if (s->samples[i] < 0 || s->samples[i] >= s->nv) return 0;
+        if (s->samples[i] < 0 || s->samples[i] >= s->basis.nv) return 0;
     return 1;
 }
 
 static void gather_rows(double *out, const SinkhornShape *s, int k) {
-    for (int i = 0; i < s->n; i++) memcpy(out + (size_t)i * k, s->evecs + (size_t)s->samples[i] * s->ld, sizeof(double) * k);
+    for (int i = 0; i < s->n; i++) memcpy(out + (size_t)i * k, s->basis.evecs + (size_t)s->samples[i] * s->basis.ld, sizeof(double) * k);
 }
 
 Tensor *fmap_loss_sinkhorn(Graph *g, Tensor *c, const SinkhornShape *x, const SinkhornShape *y, double eps, int iters) {
     const char *name = OP_FMAP_LOSS_SINKHORN.name;
     Tensor *req[1] = {c};
     if (!graph_inputs_ok(g, name, req, 1)) return NULL;
-    if (!x || !y || !x->evecs || !y->evecs) return graph_fail(g, name, c, NULL, "NULL shape or basis");
+    if (!x || !y || !x->basis.evecs || !y->basis.evecs) return graph_fail(g, name, c, NULL, "NULL shape or basis");
     int ky = c->rows, kx = c->cols;
     char msg[300];
-    if (kx > x->ld || ky > y->ld) {
-        snprintf(msg, sizeof msg, "C is (%d, %d) but the bases have %d (x) and %d (y) eigenvectors", ky, kx, x->ld, y->ld);
+    if (kx > x->basis.ld || ky > y->basis.ld) {
+        snprintf(msg, sizeof msg, "C is (%d, %d) but the bases have %d (x) and %d (y) eigenvectors", ky, kx, x->basis.ld, y->basis.ld);
         return graph_fail(g, name, c, NULL, msg);
     }
     if (!samples_ok(x) || !samples_ok(y))

@@ -47,12 +47,13 @@
 
 #include "autograd/graph.h"
 #include "autograd/tensor.h"
+#include "fmap/pointmap.h"  // FmapBasis
 
 // One side: the shape's basis and its vertex sample.
 typedef struct SinkhornShape {
-    const double *evecs;  // (nv, ld) row-major, M-orthonormal; the first k columns are used
-    int nv, ld;
-    const int *samples;   // (n) vertex ids in [0, nv) (repeats allowed)
+    FmapBasis basis;      // fmap/pointmap.h: evecs (nv, ld) row-major, M-orthonormal, the first k
+                          // columns used (mass and evals unused)
+    const int *samples;   // (n) vertex ids in [0, basis.nv) (repeats allowed)
     int n;
 } SinkhornShape;
 
