@@ -276,7 +276,8 @@ int fmap_nn_tree_build(FmapNNTree *t, const double *ref, int nr, int ldr, int di
         for (int i = 0; i < FMAP_NN_TREE_LEAF; i++) {
             const int p = t->lo[node] + i;
             const int real = p < t->hi[node];
-            const double *r = ref + (size_t)t->order[p] * ldr;
+            // A padding row (p at or past hi, possibly past the last row) reads nothing.
+            const double *r = real ? ref + (size_t)t->order[p] * ldr : NULL;
             for (int u = 0; u < dim; u++) L[(size_t)u * FMAP_NN_TREE_LEAF + i] = real ? (float)(-2.0 * r[u]) : 0.0f;
             L[(size_t)dim * FMAP_NN_TREE_LEAF + i] = real ? (float)row_norm2(r, dim) : FLT_MAX;
         }
