@@ -39,7 +39,7 @@ TARGETS=(
   # train/loss_terms.c holds the loss terms' names and default weights the config needs, and
   # their graph builders, which reference the autograd library; the config code never calls a
   # builder, so they are left unresolved (a non-PIE link resolves them to 0: a call would crash).
-  "config|src/core/error.c src/core/input_file.c train/loss_terms.c train/config.c|-lcyaml -lyaml -no-pie -Wl,--unresolved-symbols=ignore-in-object-files|configs/*.yaml tests/fuzz/seeds/config/*"
+  "config|src/core/error.c src/core/input_file.c src/fmap/zoomout_range.c train/loss_terms.c train/config.c|-lcyaml -lyaml -no-pie -Wl,--unresolved-symbols=ignore-in-object-files|configs/*.yaml tests/fuzz/seeds/config/*"
   "safetensors|src/core/error.c src/core/input_file.c src/core/atomic_file.c src/core/hash.c src/core/safetensors.c
      train/checkpoint.c||tests/fuzz/seeds/safetensors/*"
   "op_cache|src/core/error.c src/core/input_file.c src/core/atomic_file.c src/core/hash.c src/core/safetensors.c
