@@ -38,6 +38,17 @@ find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SSCONFIG_LIBRARY suitesparseconfig REQUIRED)
 find_library(M_LIBRARY m REQUIRED)
+# MPI (Open MPI: libopenmpi-dev) for data-parallel training and evaluation under mpirun
+# (train/dist.h). Optional: without it dfm builds and runs as one process.
+option(DFM_MPI "Use MPI when it is found (mpirun -np N dfm train / eval)" ON)
+if(DFM_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+endif()
+if(MPI_C_FOUND)
+  message(STATUS "dfm: MPI ${MPI_C_VERSION} found: mpirun -np N dfm train/eval splits the work")
+else()
+  message(STATUS "dfm: MPI not used (DFM_MPI=${DFM_MPI}, found: ${MPI_C_FOUND}): dfm runs as one process")
+endif()
 
 set(DFM_DATA_DEFAULT "${CMAKE_SOURCE_DIR}/../shared/data")
 
@@ -95,6 +106,10 @@ list(REMOVE_ITEM TRAIN_LIB_SRC ${TRAIN_CMD_SRC})
 add_library(dfm_train STATIC ${TRAIN_LIB_SRC})
 target_include_directories(dfm_train PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(dfm_train PUBLIC dfm_learn_f32 dfm_viz PkgConfig::CYAML PkgConfig::YAML)
+if(MPI_C_FOUND)
+  target_compile_definitions(dfm_train PRIVATE DFM_HAVE_MPI)
+  target_link_libraries(dfm_train PUBLIC MPI::MPI_C)
+endif()
 
 # ---- the dfm program: main.c and one cmd_<name>.c per command ----
 add_executable(dfm train/main.c ${TRAIN_CMD_SRC})

@@ -7,6 +7,7 @@ PKGS=(
   libopenblas-openmp-dev liblapacke-dev
   libsuitesparse-dev libarpack2-dev
   libcyaml-dev libyaml-dev libpng-dev libcmocka-dev
+  libopenmpi-dev openmpi-bin
   clang libclang-rt-14-dev
   python3-numpy python3-scipy python3-torch
   python3-pytest python3-venv python3-pip python3-setuptools python3-wheel

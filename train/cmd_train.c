@@ -41,11 +41,13 @@
 #include "train/data_dir.h"
 #include "train/dataset.h"
 #include "train/demo_data.h"
+#include "train/dist.h"
 #include "train/fsutil.h"
 #include "train/loss_log.h"
 #include "train/ops_provider.h"
 #include "train/pipeline.h"
 #include "train/progress.h"
+#include "train/train_batch.h"
 #include "train/validation.h"
 
 // ---------------------------------------------------------------- helpers
@@ -110,13 +112,6 @@ static void config_stem(char *out, size_t n, const char *path) {
     snprintf(out, n, "%s", b);
     char *dot = strrchr(out, '.');
     if (dot && dot != out) *dot = '\0';
-}
-
-// The training pairs of one epoch: a function of the seed and the epoch only.
-static int epoch_pairs(const Dataset *ds, uint64_t seed, long epoch, int **pairs, int *n, DfmError *err) {
-    Rng r;
-    rng_seed(&r, seed * 0x9E3779B97F4A7C15ULL ^ (uint64_t)(epoch + 1) * 0xBF58476D1CE4E5B9ULL);
-    return dataset_train_pairs(ds, &r, pairs, n, err);
 }
 
 // val: the validation state, or NULL for a run without validation.
@@ -208,6 +203,17 @@ int cmd_train(int argc, char **argv) {
         free(y);
         return 0;
     }
+    // Under mpirun: rank 0 alone writes the run's files and prints (train_batch.h, dist.h).
+    Dist dist;
+    if (dist_init(&dist, &err)) {
+        fprintf(stderr, "dfm train: %s\n", err.msg);
+        return 1;
+    }
+    bool root = dist.rank == 0;
+    if (!root && !freopen("/dev/null", "w", stdout)) {
+        fprintf(stderr, "dfm train (rank %d): cannot send the output of this rank to /dev/null\n", dist.rank);
+        dist_abort(&dist, 1);
+    }
     if (cfg.train.threads > 0) {
         omp_set_num_threads(cfg.train.threads);
         openblas_set_num_threads(cfg.train.threads);
@@ -230,12 +236,13 @@ int cmd_train(int argc, char **argv) {
     }
     char held[256];
     run_files_present(held, sizeof held, out_dir);
-    if (held[0] && !resume && !overwrite) {
+    if (root && held[0] && !resume && !overwrite) {
         fprintf(stderr,
                 "dfm train: the run directory %s already holds a run (%s); continue it with --resume %s/%s, train "
                 "elsewhere with --set train.out_dir=DIR, or replace it with --overwrite\n",
                 out_dir, held, out_dir,
                 fs_file_in(out_dir, "checkpoint.safetensors") ? "checkpoint.safetensors" : "init.safetensors");
+        dist_abort(&dist, 1);
         return 1;
     }
 
@@ -260,11 +267,12 @@ int cmd_train(int argc, char **argv) {
     Graph g;
     graph_init(&g, 0, cfg.train.seed * 0x632BE59BD9B4E019ULL + 7);
     LossLog log = {0};
-    int *pairs = NULL, n_pairs = 0;
+    int n_pairs = 0;
+    TrainBatch tb = {0};
     CheckpointInfo info = {0};
     Validation val;
     memset(&val, 0, sizeof val);
-    bool validating = cfg.eval.every > 0;
+    bool validating = cfg.eval.every > 0 && root;  // validation runs on rank 0 alone
     StepCache cache;  // the shapes' inputs and the pairs' ground-truth maps, computed once
     memset(&cache, 0, sizeof cache);
     CheckpointVal best = {NAN, 0};  // none yet
@@ -286,11 +294,14 @@ int cmd_train(int argc, char **argv) {
     // Data: "demo" means the procedural dataset, generated once into the run directory.
     if (!strcmp(cfg.data.dir, "demo")) {
         snprintf(demo_dir, sizeof demo_dir, "%s/demo_data", out_dir);
-        created_demo = !fs_exists(demo_dir);
-        if (fs_mkdir_p(out_dir, &err)) goto done;
-        created_out = !out_existed;
-        DemoDataOptions dopt = demo_data_default_options();
-        if (demo_data_write(demo_dir, &dopt, &err)) goto done;
+        if (root) {  // the other ranks read it once written
+            created_demo = !fs_exists(demo_dir);
+            if (fs_mkdir_p(out_dir, &err)) goto done;
+            created_out = !out_existed;
+            DemoDataOptions dopt = demo_data_default_options();
+            if (demo_data_write(demo_dir, &dopt, &err)) goto done;
+        }
+        if (dist_barrier(&dist, &err)) goto done;
         snprintf(cfg.data.dir, sizeof cfg.data.dir, "%.500s", demo_dir);
     }
     char found_dir[PATH_MAX], real_dir[PATH_MAX];
@@ -357,7 +368,10 @@ int cmd_train(int argc, char **argv) {
     if (validating && validation_init(&val, &ds, &cfg, &prov, stdout, &err)) goto done;
     log.with_val = validating;
     n_pairs = ds.n_train * (ds.n_train - 1);
-    long total = cfg.train.epochs > 0 ? (long)cfg.train.epochs * n_pairs : cfg.train.steps;
+    long total = train_batch_total_steps(&cfg, n_pairs);
+    tb = (TrainBatch){.ds = &ds, .cfg = &cfg, .prov = &prov, .cache = &cache, .kept = kept, .orient = orient,
+                      .dist = &dist};
+    if (train_batch_init(&tb, &net.params, &err)) goto done;
     opt.cfg.total_steps = total;  // known only now (epochs count pairs); used by the cosine schedule
     if (resume && info.step > total) {
         dfm_error_set(&err, "checkpoint %s is at step %ld, beyond the %ld steps of this config", resume, info.step,
@@ -368,15 +382,20 @@ int cmd_train(int argc, char **argv) {
     // Only now that the inputs are known good: nothing of an earlier run is replaced by a
     // run that fails on its input. A fresh run (--overwrite) first removes the earlier run's
     // files, so the directory never mixes two runs; INCOMPLETE marks the run until it ends.
-    if (fs_mkdir_p(out_dir, &err)) goto done;
-    created_out = created_out || !out_existed;
-    if (!resume && held[0] && remove_run_files(out_dir, &err)) goto done;
-    snprintf(path, sizeof path, "%s/config.yaml", out_dir);
-    if (fs_write_atomic(path, yaml, strlen(yaml), &err)) goto done;
-    if (write_incomplete_marker(out_dir, config_path, &err)) goto done;
-    started = true;
+    if (root) {
+        if (fs_mkdir_p(out_dir, &err)) goto done;
+        created_out = created_out || !out_existed;
+        if (!resume && held[0] && remove_run_files(out_dir, &err)) goto done;
+        snprintf(path, sizeof path, "%s/config.yaml", out_dir);
+        if (fs_write_atomic(path, yaml, strlen(yaml), &err)) goto done;
+        if (write_incomplete_marker(out_dir, config_path, &err)) goto done;
+        started = true;
+    }
     printf("model: DiffusionNet %d blocks, width %d, %zu parameters; %ld steps (%d ordered pairs per epoch)\n",
            cfg.model.n_blocks, cfg.model.width, params_count(&net.params), total, n_pairs);
+    if (cfg.train.batch > 1 || dist.size > 1)
+        printf("batch: %d pairs per step over %d rank%s of %d threads\n", cfg.train.batch, dist.size,
+               dist.size > 1 ? "s" : "", omp_get_max_threads());
     Rng data_rng;
     rng_seed(&data_rng, cfg.train.seed * 0xD6E8FEB86659FD93ULL + 3);
     long step = 0;
@@ -389,10 +408,10 @@ int cmd_train(int argc, char **argv) {
         memcpy(g.rng.s, info.rng + 4, 4 * sizeof(uint64_t));
         step = info.step;
         if (validating && info.has_val) best = info.val;
-        if (info.config_yaml && strcmp(info.config_yaml, yaml))
+        if (root && info.config_yaml && strcmp(info.config_yaml, yaml))
             fprintf(stderr, "dfm train: warning: the config differs from the one stored in %s; using %s\n", resume,
                     config_path);
-        if (info.threads > 0 && info.threads != omp_get_max_threads())
+        if (root && info.threads > 0 && info.threads != omp_get_max_threads())
             fprintf(stderr,
                     "dfm train: warning: %s was written by a run with %d threads, this one has %d: results are exact "
                     "per thread count only (partial sums are added in thread order), so the resumed run will differ "
@@ -403,53 +422,21 @@ int cmd_train(int argc, char **argv) {
             goto done;
         }
         printf("resumed from %s at step %ld\n", resume, step);
-    } else {
+    } else if (root) {
         snprintf(path, sizeof path, "%s/init.safetensors", out_dir);
         if (save_checkpoint(path, &net, &opt, 0, &data_rng, &g, yaml, validating ? &best : NULL, &err)) goto done;
     }
 
     Progress prog;
     progress_init(&prog, stdout, "train", "step", total, step, cfg.train.log_every, -1);
-    long epoch = -1;
     double t_start = dfm_now_ms();
     long start_step = step;
     while (step < total) {
-        long e = step / n_pairs;
-        if (e != epoch) {
-            free(pairs);
-            pairs = NULL;
-            int n;
-            if (epoch_pairs(&ds, cfg.train.seed, e, &pairs, &n, &err)) goto done;
-            epoch = e;
-        }
-        int q = (int)(step % n_pairs), ix = pairs[2 * q], iy = pairs[2 * q + 1];
-        ShapeData tx, ty, *x, *y;
-        if (kept) {
-            x = &kept[ix];
-            y = &kept[iy];
-        } else {
-            if (pipeline_shape_prepare(&tx, &ds, ix, &cfg, &prov, &cache, &err)) goto done;
-            if (pipeline_shape_prepare(&ty, &ds, iy, &cfg, &prov, &cache, &err)) {
-                pipeline_shape_release(&tx, &prov);
-                goto done;
-            }
-            x = &tx;
-            y = &ty;
-        }
-        if (orient) {
-            x->orient = orient[ix], y->orient = orient[iy];
-            x->n_orient = y->n_orient = PIPELINE_N_ORIENT;
-        }
         double lr = adam_current_lr(&opt);
         PipelineStep r;
         double t0 = dfm_now_ms();
-        int src = pipeline_train_step(&g, &net, &opt, &cfg, x, y, &cache, &data_rng, &r, &err);
+        if (train_batch_step(&tb, &g, &net, &opt, step, &data_rng, &r, &err)) goto done;
         double secs = (dfm_now_ms() - t0) / 1000;
-        if (!kept) {
-            pipeline_shape_release(&tx, &prov);
-            pipeline_shape_release(&ty, &prov);
-        }
-        if (src) goto done;
         step++;
         LossRow row = {.step = step, .lr = lr, .total = r.total, .seconds = secs, .val = NAN};
         memcpy(row.term, r.term, sizeof row.term);
@@ -477,7 +464,7 @@ int cmd_train(int argc, char **argv) {
             snprintf(extra + el, sizeof extra - el, "  val best %.3f @%ld", best.best_x100, best.best_step);
         }
         progress_update(&prog, step, extra);
-        if (cfg.train.checkpoint_every > 0 && step % cfg.train.checkpoint_every == 0 && step < total) {
+        if (root && cfg.train.checkpoint_every > 0 && step % cfg.train.checkpoint_every == 0 && step < total) {
             // The loss log first: a crash between the two leaves a log that is ahead of the
             // checkpoint, and a resume truncates it to the checkpoint's step.
             if (loss_log_write_csv(&log, loss_path, &err)) goto done;
@@ -487,6 +474,10 @@ int cmd_train(int argc, char **argv) {
     }
     progress_finish(&prog, NULL);
     double train_s = (dfm_now_ms() - t_start) / 1000;
+    if (!root) {  // the files and the summary are rank 0's
+        rc = 0;
+        goto done;
+    }
     if (loss_log_write_csv(&log, loss_path, &err)) goto done;
     if (save_checkpoint(ck_path, &net, &opt, step, &data_rng, &g, yaml, validating ? &best : NULL, &err)) goto done;
     snprintf(path, sizeof path, "%s/loss.png", out_dir);
@@ -525,7 +516,10 @@ int cmd_train(int argc, char **argv) {
     rc = 0;
 done:
     if (rc) {
-        fprintf(stderr, "dfm train: %s\n", err.msg);
+        if (dist.size > 1)
+            fprintf(stderr, "dfm train (rank %d of %d): %s\n", dist.rank, dist.size, err.msg);
+        else
+            fprintf(stderr, "dfm train: %s\n", err.msg);
         if (started) {
             // The run directory holds a run that did not finish; INCOMPLETE says how to go on.
             fprintf(stderr, "dfm train: the run in %s did not finish (%s/INCOMPLETE says how to continue it)\n",
@@ -544,7 +538,7 @@ done:
     if (orient)
         for (int i = 0; i < ds.n; i++) free(orient[i]);
     free(orient);
-    free(pairs);
+    train_batch_free(&tb);
     loss_log_free(&log);
     adam_free(&opt);
     diffusion_net_free(&net);
@@ -553,5 +547,7 @@ done:
     step_cache_free(&cache);
     if (ds_open) dataset_free(&ds, &prov);
     free(yaml);
+    if (rc) dist_abort(&dist, 1);  // a failing rank stops all of them (after its message)
+    dist_finalize(&dist);
     return rc;
 }

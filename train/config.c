@@ -107,6 +107,7 @@ static const Field BASE_FIELDS[] = {
     NUM("optim", "min_lr", K_REAL, optim.min_lr, 0, 10),
     NUM("train", "steps", K_LONG, train.steps, 0, 1e12),
     NUM("train", "epochs", K_INT, train.epochs, 0, 1e6),
+    QUIET_NUM("train", "batch", K_INT, train.batch, 1, 65536),
     NUM("train", "checkpoint_every", K_INT, train.checkpoint_every, 0, 1e9),
     NUM("train", "seed", K_U64, train.seed, 0, 1.8446744073709552e19),
     NUM("train", "threads", K_INT, train.threads, 0, 1024),
@@ -212,6 +213,7 @@ void config_defaults(DfmConfig *c) {
     c->optim.min_lr = 0;
     c->train.steps = 1000;
     c->train.epochs = 0;
+    c->train.batch = 1;
     c->train.checkpoint_every = 500;
     c->train.seed = 0;
     c->train.threads = 0;

@@ -17,11 +17,12 @@
 //           w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples, w_orient,
 //           w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
-//   train:  steps, epochs, checkpoint_every, seed, threads, log_every, out_dir, augment,
+//   train:  steps, epochs, batch, checkpoint_every, seed, threads, log_every, out_dir, augment,
 //           augment_axis
 //   eval:   zoomout ("K0:K1" or ""), every, val_pairs
 // config_to_yaml prints every key, except the validation keys (data.val_list, data.val_last,
-// eval.every, eval.val_pairs) while they are at their defaults (no validation).
+// eval.every, eval.val_pairs) while they are at their defaults (no validation) and train.batch
+// while it is 1 (so configs and checkpoints of one pair per step read as before it existed).
 #ifndef DFM_TRAIN_CONFIG_H
 #define DFM_TRAIN_CONFIG_H
 
@@ -96,6 +97,8 @@ typedef struct DfmConfig {
     struct {
         long steps;            // optimiser steps; 0 = use epochs
         int epochs;            // passes over all ordered training pairs; 0 = use steps
+        int batch;             // pairs per optimiser step (train_batch.h): gradients summed in slot
+                               // order, loss averaged
         int checkpoint_every;  // steps between checkpoints (0 = only at the end)
         uint64_t seed;
         int threads;           // 0 = all cores

@@ -202,8 +202,8 @@ static void random_rotation(double *R, int axis, Rng *rng) {
     R[3 * c + b] = st, R[3 * c + c] = ct;
 }
 
-int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig *cfg, const ShapeData *x,
-                        const ShapeData *y, StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err) {
+int pipeline_pair_gradient(Graph *g, DiffusionNet *net, const DfmConfig *cfg, const ShapeData *x, const ShapeData *y,
+                           StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err) {
     double t0 = dfm_now_ms();
     graph_reset(g);
     double Rx[9], Ry[9];
@@ -239,14 +239,22 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
                              y->shape->name, res->total);
     double t1 = dfm_now_ms();
     if (graph_backward(g, loss)) return dfm_error_set(err, "backward: %s", g->err.msg);
+    res->fwd_ms = t1 - t0;
+    res->bwd_ms = dfm_now_ms() - t1;
+    return 0;
+}
+
+int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig *cfg, const ShapeData *x,
+                        const ShapeData *y, StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err) {
+    if (pipeline_pair_gradient(g, net, cfg, x, y, cache, data_rng, res, err)) return -1;
+    double t1 = dfm_now_ms();
     if (adam_step(opt)) {
         params_zero_grad(&net->params);
         return dfm_error_set(err, "pair %s -> %s: %s; lower optim.lr or check the data", x->shape->name,
                              y->shape->name, opt->err.msg);
     }
     params_zero_grad(&net->params);
-    res->fwd_ms = t1 - t0;
-    res->bwd_ms = dfm_now_ms() - t1;
+    res->bwd_ms += dfm_now_ms() - t1;
     return 0;
 }
 

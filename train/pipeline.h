@@ -91,6 +91,16 @@ typedef struct PipelineStep {
     double fwd_ms, bwd_ms;
 } PipelineStep;
 
+// The gradient of one pair's loss (x → y), added to the parameters' gradients (net->params
+// grads; zero them first for the pair's own gradient): random rotations (xyz input with
+// train.augment), both shapes' forward, the FM layer (both directions for the unsupervised loss
+// or fmap.both_directions), the sum of the active LOSS_TERMS in table order, backward. No
+// update. data_rng and the dropout RNG (g->rng) draw as in pipeline_train_step.
+// Outputs: res (the loss and its terms, fwd_ms, bwd_ms = the backward alone).
+// Returns 0 or -1 with err (naming the pair; a non-finite loss is an error).
+int pipeline_pair_gradient(Graph *g, DiffusionNet *net, const DfmConfig *cfg, const ShapeData *x, const ShapeData *y,
+                           StepCache *cache, Rng *data_rng, PipelineStep *res, DfmError *err);
+
 // One training step on the pair (x → y), with dropout as g->training says (on after graph_init;
 // test-time adaptation turns it off): random rotations (xyz input with
 // train.augment), both shapes' forward, the FM layer (both directions for the
