@@ -11,6 +11,11 @@
 // with --out also DIR/<src>__<tgt>.map (one line per src vertex: the matched tgt vertex,
 // 0-based) and coloured PLY meshes of both shapes. The outputs are staged (staged_dir.h): a
 // failure anywhere leaves none of them, and no new empty directory.
+// Under mpirun -np N (dist.h) the pairs, sorted by target, are split into N contiguous blocks:
+// each rank computes its block's maps and errors, sends them to rank 0, and rank 0 alone writes
+// the outputs and prints, the same files as one process. Every rank computes the features of
+// all the shapes involved. The maps are written after all are computed, so rank 0 (or the one
+// process) holds every pair's map until then: V_src ints a pair (190 FAUST_r pairs: 3.8 MB).
 #include <cblas.h>  // OpenBLAS's, which declares openblas_set_num_threads
 #include <errno.h>
 #include <math.h>
@@ -30,6 +35,7 @@
 #include "train/config.h"
 #include "train/data_dir.h"
 #include "train/dataset.h"
+#include "train/dist.h"
 #include "train/fsutil.h"
 #include "train/ops_provider.h"
 #include "train/pipeline.h"
@@ -84,7 +90,34 @@ typedef struct PairOut {
     double seconds;
     double *errors;   // (n_gt) per-point errors, or NULL
     int n_err;
+    int *p2p;         // (V_src) the map, until the outputs are written
 } PairOut;
+
+// Ranks > 0 send the results of their pairs to rank 0 (in pair order), which receives those it
+// did not compute. One process: nothing to do. Returns 0 or -1 with err.
+static int gather_pair_results(const Dist *d, PairOut *po, int n_pairs, const Dataset *ds, DfmError *err) {
+    for (int q = 0; q < n_pairs && d->size > 1; q++) {
+        int owner = dist_block_owner(n_pairs, d->size, q);
+        if (owner == 0 || (d->rank != 0 && d->rank != owner)) continue;
+        size_t nv = (size_t)ds->shapes[po[q].src].mesh.nv;
+        double head[4] = {po[q].err_x100, po[q].sym_x100, po[q].seconds, po[q].n_err};
+        if (d->rank == owner) {
+            if (dist_send(d, head, sizeof head, 0, err) || dist_send(d, po[q].p2p, nv * sizeof(int), 0, err) ||
+                (po[q].n_err > 0 && dist_send(d, po[q].errors, (size_t)po[q].n_err * sizeof(double), 0, err)))
+                return -1;
+            continue;
+        }
+        if (dist_recv(d, head, sizeof head, owner, err)) return -1;
+        po[q].err_x100 = head[0], po[q].sym_x100 = head[1], po[q].seconds = head[2], po[q].n_err = (int)head[3];
+        po[q].p2p = malloc(nv * sizeof(int));
+        po[q].errors = po[q].n_err > 0 ? malloc((size_t)po[q].n_err * sizeof(double)) : NULL;
+        if (!po[q].p2p || (po[q].n_err > 0 && !po[q].errors)) return dfm_error_set(err, "out of memory");
+        if (dist_recv(d, po[q].p2p, nv * sizeof(int), owner, err) ||
+            (po[q].n_err > 0 && dist_recv(d, po[q].errors, (size_t)po[q].n_err * sizeof(double), owner, err)))
+            return -1;
+    }
+    return 0;
+}
 
 // By target, then source (the order dataset_val_pairs gives and dfm train's validation sums in).
 static int cmp_by_tgt(const void *a, const void *b) {
@@ -249,6 +282,17 @@ int cmd_eval(int argc, char **argv) {
         snprintf(out_dir, sizeof out_dir, "runs/eval/%.*s", l, base);
     }
 
+    Dist dist;  // under mpirun: the pairs shared between the ranks, rank 0 writes and prints
+    if (dist_init(&dist, &err)) {
+        fprintf(stderr, "dfm eval: %s\n", err.msg);
+        pipeline_model_free(&model);
+        return 1;
+    }
+    bool root = dist.rank == 0;
+    if (!root && !freopen("/dev/null", "w", stdout)) {
+        fprintf(stderr, "dfm eval (rank %d): cannot send the output of this rank to /dev/null\n", dist.rank);
+        dist_abort(&dist, 1);
+    }
     int rc = 1;
     Dataset ds;
     bool ds_open = false;
@@ -342,16 +386,19 @@ int cmd_eval(int argc, char **argv) {
         po[q].order = q;
     }
     qsort(po, (size_t)n_pairs, sizeof *po, cmp_by_tgt);
-    if (staged_dir_begin(&stage, out_dir, &err)) goto done;
+    if (root && staged_dir_begin(&stage, out_dir, &err)) goto done;
+    // This rank's block of the sorted pairs (all of them in one process).
+    int q_lo = (int)dist_block_lo(n_pairs, dist.size, dist.rank);
+    int q_hi = (int)dist_block_lo(n_pairs, dist.size, dist.rank + 1);
     Progress prog;
-    progress_init(&prog, stdout, "pairs", "pair", n_pairs, 0, 10, -1);
+    progress_init(&prog, stdout, "pairs", "pair", q_hi - q_lo, 0, 10, -1);
     int tab_for = -1;
     bool any_gt = false;
-    for (int q = 0; q < n_pairs; q++) {
+    for (int q = q_lo; q < q_hi; q++) {
         const ShapeData *x = &sd[po[q].src], *y = &sd[po[q].tgt];
         const Shape *sx = x->shape, *sy = y->shape;
         double t0 = dfm_now_ms();
-        int *p2p = malloc(sizeof(int) * (size_t)sx->mesh.nv);
+        int *p2p = po[q].p2p = malloc(sizeof(int) * (size_t)sx->mesh.nv);  // freed with po
         if (!p2p) {
             dfm_error_set(&err, "out of memory");
             goto done;
@@ -361,10 +408,8 @@ int cmd_eval(int argc, char **argv) {
         double l0 = NAN, l1 = NAN;  // the adaptation's first and last loss
         if (adapt.steps > 0) {
             if (adapt_pair_features(&aa, &ab, from_features ? &afa : NULL, from_features ? &afb : NULL, &l0, &l1,
-                                    &model, x, y, &adapt, &err)) {
-                free(p2p);
+                                    &model, x, y, &adapt, &err))
                 goto done;
-            }
             fa = aa, fb = ab, ffa = afa, ffb = afb;
         }
         int prc = pipeline_pair_pointmap(p2p, NULL, &model.g, x, y, fa, fb, ffa, ffb, P, &cfg, k0, k1, &err);
@@ -372,14 +417,10 @@ int cmd_eval(int argc, char **argv) {
         free(ab);
         free(afa);
         free(afb);
-        if (prc) {
-            free(p2p);
-            goto done;
-        }
+        if (prc) goto done;
         po[q].seconds = (dfm_now_ms() - t0) / 1000;
         po[q].err_x100 = po[q].sym_x100 = NAN;
         if (sx->gt && sy->gt) {
-            any_gt = true;
             if (tab_for != po[q].tgt) {
                 fmap_geo_table_free(&tab);
                 memset(&tab, 0, sizeof tab);
@@ -387,7 +428,6 @@ int cmd_eval(int argc, char **argv) {
                 int ns = sy->n_gt + (sy->sym ? sy->n_sym : 0);
                 int *srcs = malloc(sizeof(int) * (size_t)ns);
                 if (!srcs) {
-                    free(p2p);
                     dfm_error_set(&err, "out of memory");
                     goto done;
                 }
@@ -395,10 +435,7 @@ int cmd_eval(int argc, char **argv) {
                 if (sy->sym) memcpy(srcs + sy->n_gt, sy->sym, sizeof(int) * (size_t)sy->n_sym);
                 int trc = fmap_geo_table_build(&tab, &sy->mesh, srcs, ns, &err);
                 free(srcs);
-                if (trc) {
-                    free(p2p);
-                    goto done;
-                }
+                if (trc) goto done;
                 tab_for = po[q].tgt;
             }
             int n = sx->n_gt < sy->n_gt ? sx->n_gt : sy->n_gt;
@@ -406,40 +443,41 @@ int cmd_eval(int argc, char **argv) {
             po[q].n_err = n;
             if (!po[q].errors ||
                 fmap_eval_pair(po[q].errors, &po[q].err_x100, p2p, sx->mesh.nv, sx->gt, sy->gt, n, &tab, &err)) {
-                free(p2p);
                 if (!err.failed) dfm_error_set(&err, "out of memory");
                 goto done;
             }
             // The same n points against the mirror images (dataset_load makes n_sym = n_gt).
-            if (sy->sym && fmap_eval_pair(NULL, &po[q].sym_x100, p2p, sx->mesh.nv, sx->gt, sy->sym, n, &tab, &err)) {
-                free(p2p);
+            if (sy->sym && fmap_eval_pair(NULL, &po[q].sym_x100, p2p, sx->mesh.nv, sx->gt, sy->sym, n, &tab, &err))
                 goto done;
-            }
         }
-        if (out_dir_arg && write_pair_outputs(stage.stage, sx, sy, p2p, &err)) {
-            free(p2p);
-            goto done;
-        }
-        if (po[q].order < n_render) {
-            char png[4200 + 300];
-            snprintf(png, sizeof png, "%s/%s__%s.png", stage.stage, sx->name, sy->name);
-            if (viz_pair_image_write(png, &sx->mesh, &sy->mesh, p2p, sx->name, sy->name, &vopt, &err)) {
-                free(p2p);
-                goto done;
-            }
-        }
-        free(p2p);
         char extra[300];
         if (adapt.steps > 0)
             snprintf(extra, sizeof extra, "%.100s -> %.100s: %.2f (adaptation loss %.4g -> %.4g)", sx->name, sy->name,
                      po[q].err_x100, l0, l1);
         else
             snprintf(extra, sizeof extra, "%.100s -> %.100s: %.2f", sx->name, sy->name, po[q].err_x100);
-        progress_update(&prog, q + 1, extra);
+        progress_update(&prog, q - q_lo + 1, extra);
     }
     progress_finish(&prog, NULL);
     fmap_geo_table_free(&tab);
     memset(&tab, 0, sizeof tab);
+    if (gather_pair_results(&dist, po, n_pairs, &ds, &err)) goto done;
+    if (!root) {  // the outputs are rank 0's
+        rc = 0;
+        goto done;
+    }
+    for (int q = 0; q < n_pairs; q++) {
+        const Shape *sx = &ds.shapes[po[q].src], *sy = &ds.shapes[po[q].tgt];
+        if (sx->gt && sy->gt) any_gt = true;
+        if (out_dir_arg && write_pair_outputs(stage.stage, sx, sy, po[q].p2p, &err)) goto done;
+        if (po[q].order < n_render) {
+            char png[4200 + 300];
+            snprintf(png, sizeof png, "%s/%s__%s.png", stage.stage, sx->name, sy->name);
+            if (viz_pair_image_write(png, &sx->mesh, &sy->mesh, po[q].p2p, sx->name, sy->name, &vopt, &err)) goto done;
+        }
+        free(po[q].p2p);
+        po[q].p2p = NULL;
+    }
 
     // Table in the pairs' original order is not needed: sorted by target reads fine.
     int n_res = 0;
@@ -529,11 +567,18 @@ int cmd_eval(int argc, char **argv) {
                out_dir);
     rc = 0;
 done:
-    if (rc) fprintf(stderr, "dfm eval: %s%s\n", err.msg, stage.stage[0] ? " (no output written)" : "");
+    if (rc && dist.size > 1)
+        fprintf(stderr, "dfm eval (rank %d of %d): %s%s\n", dist.rank, dist.size, err.msg,
+                stage.stage[0] ? " (no output written)" : "");
+    else if (rc)
+        fprintf(stderr, "dfm eval: %s%s\n", err.msg, stage.stage[0] ? " (no output written)" : "");
     staged_dir_abort(&stage);
     fmap_geo_table_free(&tab);
     if (po)
-        for (int q = 0; q < n_pairs; q++) free(po[q].errors);
+        for (int q = 0; q < n_pairs; q++) {
+            free(po[q].errors);
+            free(po[q].p2p);
+        }
     free(po);
     free(res);
     if (sd && ds_open)
@@ -549,5 +594,7 @@ done:
     free(pairs);
     pipeline_model_free(&model);
     if (ds_open) dataset_free(&ds, &prov);
+    if (rc) dist_abort(&dist, 1);  // a failing rank stops all of them (after its message)
+    dist_finalize(&dist);
     return rc;
 }

@@ -14,6 +14,8 @@ cd "$T"
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} DFM_CACHE="$T/cache"
 STEPS=20
 [ -n "${DFM_SANITIZER:-}" ] && STEPS=12
+# The loss log without its (timing) seconds column: the columns move as loss terms are added.
+no_seconds() { awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i } { $c = ""; print }' "$1"; }
 "$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
 cat > "$T/cfg.yaml" <<CFG
 data:
@@ -60,7 +62,7 @@ echo "killed and resumed at step $resumed_at of $STEPS"
 [ -n "$resumed_at" ] && [ "$resumed_at" -gt 0 ] && [ "$resumed_at" -lt "$STEPS" ] || { echo "bad resume step"; exit 1; }
 "$PY" "$SRC/tests/train/st_compare.py" "$T/a/final.safetensors" "$T/b/final.safetensors"
 # The loss log of the resumed run is the uninterrupted one.
-cmp <(cut -d, -f1-9 "$T/a/loss.csv") <(cut -d, -f1-9 "$T/b/loss.csv") || { echo "loss logs differ"; exit 1; }
+cmp <(no_seconds "$T/a/loss.csv") <(no_seconds "$T/b/loss.csv") || { echo "loss logs differ"; exit 1; }
 # A resume with the same thread count is silent; with another it warns (bits differ).
 ! grep -q "warning: .* threads" "$T/b2.log" || { echo "unexpected thread warning"; cat "$T/b2.log"; exit 1; }
 other=$(( ${OMP_NUM_THREADS%%,*} == 1 ? 2 : 1 ))
@@ -121,4 +123,32 @@ evald=$(sed -n 's/^mean geodesic error (x100): \([0-9.]*\) over.*/\1/p' "$T/veva
 [ "$evald" = "$logged" ] || { echo "dfm eval --val gives $evald, training logged $logged at step $best_step"; exit 1; }
 "$DFM" eval "$T/va/init.safetensors" --val --out "$T/veval0" > "$T/veval0.log" 2>&1 || { cat "$T/veval0.log"; exit 1; }
 echo "validation: best at step $best_step ($logged), dfm eval --val agrees; before training $(sed -n 's/^mean geodesic error (x100): \([0-9.]*\) over.*/\1/p' "$T/veval0.log")"
+
+# Mini-batches (train.batch = 3: each slot its own random streams, the slot gradients summed in
+# slot order): killed after a checkpoint and resumed, the same as uninterrupted; and the batch
+# changes the training (a batch of 3 is not 3 steps of 1).
+"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/ba" --set train.batch=3 > "$T/ba.log" 2>&1 || { cat "$T/ba.log"; exit 1; }
+grep -q "^batch: 3 pairs per step" "$T/ba.log" || { echo "no batch line"; cat "$T/ba.log"; exit 1; }
+"$DFM" inspect "$T/ba/final.safetensors" | grep -q "^    batch: 3$" || { echo "train.batch not in the stored config"; exit 1; }
+! "$DFM" inspect "$T/a/final.safetensors" | grep -q "batch:" || { echo "train.batch = 1 printed in the stored config"; exit 1; }
+! "$PY" "$SRC/tests/train/st_compare.py" "$T/a/final.safetensors" "$T/ba/final.safetensors" >/dev/null \
+  || { echo "train.batch=3 gave the weights of train.batch=1"; exit 1; }
+"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/bb" --set train.batch=3 > "$T/bb1.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 3000); do
+  if [ -f "$T/bb/checkpoint.safetensors" ] && grep -q "^4," "$T/bb/loss.csv" 2>/dev/null; then break; fi
+  sleep 0.02
+done
+kill -9 "$pid" 2>/dev/null || true
+wait "$pid" 2>/dev/null || true
+[ ! -f "$T/bb/final.safetensors" ] || { echo "the batch run finished before it was killed; test inconclusive"; exit 1; }
+"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/bb" --set train.batch=3 --resume "$T/bb/checkpoint.safetensors" \
+  > "$T/bb2.log" 2>&1 || { cat "$T/bb2.log"; exit 1; }
+echo "batch run killed and resumed at step $(sed -n 's/^resumed from .* at step \([0-9]*\)$/\1/p' "$T/bb2.log")"
+"$PY" "$SRC/tests/train/st_compare.py" "$T/ba/final.safetensors" "$T/bb/final.safetensors"
+cmp <(no_seconds "$T/ba/loss.csv") <(no_seconds "$T/bb/loss.csv") || { echo "batch loss logs differ"; exit 1; }
+# Epochs count pairs: 2 epochs of the 12 ordered pairs of 4 shapes in batches of 5 take 5 steps.
+"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/be" --set train.batch=5 --set train.steps=0 --set train.epochs=2 \
+  > "$T/be.log" 2>&1 || { cat "$T/be.log"; exit 1; }
+grep -q "; 5 steps (12 ordered pairs per epoch)" "$T/be.log" || { echo "not 5 steps"; grep model: "$T/be.log"; exit 1; }
 echo "resume: identical final state"
