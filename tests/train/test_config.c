@@ -220,6 +220,28 @@ static void test_yaml_round_trip(void **state) {
     free(y2);
 }
 
+// train.batch: 1 by default and then not printed (configs and checkpoints of one pair per step
+// read as before the key existed); printed and read back when set; 0 refused.
+static void test_batch_key(void **state) {
+    (void)state;
+    DfmConfig a, b;
+    DfmError err = {0};
+    config_defaults(&a);
+    assert_int_equal(a.train.batch, 1);
+    char *y = config_to_yaml(&a);
+    assert_null(strstr(y, "batch"));
+    free(y);
+    assert_int_equal(config_set(&a, "train.batch=8", &err), 0);
+    y = config_to_yaml(&a);
+    assert_non_null(strstr(y, "  batch: 8\n"));
+    config_defaults(&b);
+    if (config_load_string(&b, y, strlen(y), "printed", &err)) fail_msg("%s", err.msg);
+    assert_int_equal(b.train.batch, 8);
+    free(y);
+    assert_int_equal(config_set(&a, "train.batch=0", &err), -1);
+    assert_non_null(strstr(err.msg, "train.batch"));
+}
+
 // The validation keys: printed only when set (a config without validation prints as before
 // they existed, so its checkpoints are byte-identical), read back when set; their relations.
 static void test_validation_keys(void **state) {
@@ -281,7 +303,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_defaults_and_empty), cmocka_unit_test(test_valid),
         cmocka_unit_test(test_errors_name_lines), cmocka_unit_test(test_layer_and_sinkhorn_keys), cmocka_unit_test(test_set),
-        cmocka_unit_test(test_yaml_round_trip), cmocka_unit_test(test_validation_keys),
+        cmocka_unit_test(test_yaml_round_trip), cmocka_unit_test(test_validation_keys), cmocka_unit_test(test_batch_key),
         cmocka_unit_test(test_file),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
