@@ -56,8 +56,9 @@ CFG
 no_seconds() { awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i } { $c = ""; print }' "$1"; }
 same() { "$PY" "$SRC/tests/train/st_compare.py" "$1" "$2" || { echo "$3: weights differ"; exit 1; }; }
 
-# A dfm built without MPI refuses to run under mpirun (each rank would train alone).
-"${MPIRUN[@]}" "$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/m2" --set train.batch=2 > "$T/m2.log" 2>&1 || {
+# A dfm built without MPI refuses to run under mpirun (each rank would train alone). This run
+# also has dfm re-execute itself to set GOMP_SPINCOUNT (train/main.c) on every rank.
+env -u OMP_WAIT_POLICY -u GOMP_SPINCOUNT "${MPIRUN[@]}" "$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/m2" --set train.batch=2 > "$T/m2.log" 2>&1 || {
   grep -q "built without MPI" "$T/m2.log" && skip "dfm was built without MPI (libopenmpi-dev missing at configure time)"
   cat "$T/m2.log"; exit 1
 }
