@@ -1,12 +1,13 @@
 // bench/run large_mesh [--nu 50,64,71,100,128,141] [--zoomout K0:K1] [--step S] [--threads T]
-//                      [--dir DIR]
+//                      [--dir DIR] [--keep]
 //
 // The axiomatic match (`dfm match SRC TGT --zoomout K0:K1`, the same library calls) on
 // generated meshes of growing size: per size, two shapes of the demo creature
 // (train/demo_data.h) sampled independently at geodesic-sphere frequency nu (V = 10·nu² + 2:
 // 25,002 / 40,962 / 50,412 / 100,002 / 163,842 / 198,812 vertices for the defaults), each with
 // its own remeshing (rotated and jittered sampling, shuffled vertices) and its own pose (limbs
-// bent, twist, stretch: a near-isometric deformation), written as OFF files and read back.
+// bent, twist, stretch: a near-isometric deformation), written as OFF files (DIR/nu<NU>_a.off,
+// _b.off; removed after the size unless --keep, e.g. to time `dfm match` on them) and read back.
 // Each size runs in a child process (its peak resident memory is the child's maxrss).
 // Stages (both shapes summed where per shape): read, Laplacian (normalise + cotan L + mass),
 // eigenbasis (K = K1 eigenpairs), descriptors (WKS, and the warm-search clusters of
@@ -64,7 +65,7 @@ static double euclid_error(const int *map, const int *gs, const int *gt, int n, 
     return 100.0 * s / n;
 }
 
-static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char *dir) {
+static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char *dir, bool keep) {
     memset(r, 0, sizeof *r);
     DfmError err = {0};
     DemoDataOptions opt = demo_data_default_options();
@@ -120,7 +121,8 @@ static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char
     r->ok = 1;
     free(map), free(map_fm);
     fmap_axiomatic_shape_free(&src), fmap_axiomatic_shape_free(&tgt);
-    for (int s = 0; s < 2; s++) remove(path[s]);
+    if (!keep)
+        for (int s = 0; s < 2; s++) remove(path[s]);
 }
 
 // Least-squares slope of log t against log V.
@@ -139,6 +141,7 @@ static double slope(const double *v, const double *t, int n) {
 int main(int argc, char **argv) {
     int nus[MAX_SIZES] = {50, 64, 71, 100, 128, 141}, n_sizes = 6, k0 = 35, k1 = 50, step = 5, threads = 0;
     const char *dir = "build/large_mesh";
+    bool keep = false;  // keep the OFF files
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--nu") && i + 1 < argc) {
             n_sizes = 0;
@@ -157,9 +160,11 @@ int main(int argc, char **argv) {
             threads = atoi(argv[++i]);
         } else if (!strcmp(argv[i], "--dir") && i + 1 < argc) {
             dir = argv[++i];
+        } else if (!strcmp(argv[i], "--keep")) {
+            keep = true;
         } else {
             fprintf(stderr, "usage: bench_large_mesh [--nu 50,64,...] [--zoomout K0:K1] [--step S] [--threads T] "
-                            "[--dir DIR]\n");
+                            "[--dir DIR] [--keep]\n");
             return 2;
         }
     }
@@ -188,7 +193,7 @@ int main(int argc, char **argv) {
         if (pid == 0) {  // the child does one size (OpenMP starts here, after the fork)
             close(fd[0]);
             SizeResult r;
-            run_size(&r, nus[i], k0, k1, step, dir);
+            run_size(&r, nus[i], k0, k1, step, dir, keep);
             ssize_t w = write(fd[1], &r, sizeof r);
             _exit(w == (ssize_t)sizeof r ? 0 : 1);
         }

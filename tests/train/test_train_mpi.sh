@@ -20,11 +20,14 @@ T=$(mktemp -d /tmp/dfm_mpi.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 cd "$T"
 export OMP_NUM_THREADS=1 DFM_CACHE="$T/cache"
-# Open MPI refuses root unless told; Open MPI's leak-prone internals are not ours to check.
+# Open MPI refuses root unless told.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-[ -n "${DFM_SANITIZER:-}" ] && export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"
+# Under the sanitizers, no leak check for the MPI runs (Open MPI's own allocations at exit); the
+# single-process runs keep it.
+MPI_ENV=()
+[ -n "${DFM_SANITIZER:-}" ] && MPI_ENV=("ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0")
 # Loopback only; idle ranks yield the core instead of spinning (2 ranks on a shared 2-core machine).
-MPIRUN=(mpirun --oversubscribe -np 2 --mca btl self,vader --mca mpi_yield_when_idle 1)
+MPIRUN=(env "${MPI_ENV[@]}" mpirun --oversubscribe -np 2 --mca btl self,vader --mca mpi_yield_when_idle 1)
 STEPS=8
 [ -n "${DFM_SANITIZER:-}" ] && STEPS=4
 "$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
