@@ -52,7 +52,10 @@ int dist_bcast(const Dist *d, void *buf, size_t n, int root, DfmError *err);
 // A fixed split of n items (batch slots, pairs) into contiguous blocks, one per rank in rank
 // order: rank r gets [dist_block_lo(n, size, r), dist_block_lo(n, size, r + 1)), the first
 // ranks one item more when size does not divide n (so with n = 1, rank 0 has it).
-static inline long dist_block_lo(long n, int size, int r) { return (n * r + size - 1) / size; }
+static inline long dist_block_lo(long n, int size, int r) {
+    long q = n / size, extra = n % size;
+    return r * q + (r < extra ? r : extra);
+}
 // The rank whose block holds item i.
 int dist_block_owner(long n, int size, long i);
 
