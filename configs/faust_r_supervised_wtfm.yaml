@@ -1,7 +1,9 @@
-# FAUST_r, supervised (GeomFmaps with DiffusionNet: ‖C − C_gt‖², C_gt from the ground-truth
-# correspondences). Train tr_reg_000–069, validate on the 45 pairs of tr_reg_070–079 (choose
-# variants there), test the 190 pairs of tr_reg_080–099. (The shipped checkpoint predates the split:
-# trained on 000–079.)
+# FAUST_r, supervised (‖C − C_gt‖², C_gt from the ground-truth correspondences) through the WTFM
+# layer of seed paper 004 (5 Meyer scales, k = 50; configs/faust_r_wtfm.yaml has the layer's
+# notes). The recipe of configs/faust_r_supervised.yaml otherwise. Train tr_reg_000–069, validate on
+# the 45 pairs of tr_reg_070–079, test the 190 pairs of tr_reg_080–099. Shipped:
+# checkpoints/faust_r_supervised_wtfm.safetensors (this config with --set train.threads=1, seed 1),
+# best at step 3000: validation 2.058, test 4.429 (tr_reg_092's pairs fail; the other 171: 2.193).
 # Paths are relative to the directory dfm runs in (the repository root).
 data:
   dir: ../shared/data/FAUST_r

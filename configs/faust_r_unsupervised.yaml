@@ -6,6 +6,8 @@
 # orientation, which DiffusionNet's gradient features see and the orientation term fixes.
 # Train tr_reg_000–069, validate on the 45 pairs of tr_reg_070–079 (choose variants there), test
 # the 190 pairs of tr_reg_080–099. (The shipped checkpoints predate the split: trained on 000–079.)
+# Retrained under the split (seed 1, 1 thread), this recipe mirrored: validation 13.1 at step 250,
+# then 20.3 (16 of 45 pairs flipped); configs/faust_r_wtfm.yaml is the recommended unsupervised model.
 # Paths are relative to the directory dfm runs in (the repository root).
 #
 # Measured here: README "Results on FAUST_r".

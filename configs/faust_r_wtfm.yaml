@@ -15,7 +15,9 @@
 # says 120), the loss on 500 random vertices per shape per step instead of all ~5000 (a
 # 5000 x 5000 Sinkhorn costs ~100x more; loss.sinkhorn_samples), both directions instead of one.
 # Train tr_reg_000-069, validate on the 45 pairs of tr_reg_070-079 (every 250 steps:
-# best.safetensors), test the 190 pairs of tr_reg_080-099.
+# best.safetensors), test the 190 pairs of tr_reg_080-099. Shipped: checkpoints/faust_r_wtfm.safetensors,
+# this config with --set train.threads=1 (seed 1), best at step 2750 (validation 2.111, test 2.195;
+# the last step had collapsed to 10.6).
 # Paths are relative to the directory dfm runs in (the repository root).
 data:
   dir: ../shared/data/FAUST_r
