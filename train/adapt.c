@@ -27,14 +27,8 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
     const DfmConfig *cfg = &m->cfg;
     if (adapt_check(cfg, p, err)) return -1;
     ParamSet *ps = &m->net.params;
-    // The checkpoint's weights, restored at the end.
-    size_t total = params_count(ps), o = 0;
-    real *saved = malloc(sizeof(real) * (total ? total : 1));
+    real *saved = params_save(ps);  // the checkpoint's weights, restored at the end
     if (!saved) return dfm_error_set(err, "pair %s -> %s: out of memory", x->shape->name, y->shape->name);
-    for (int i = 0; i < ps->n; i++) {
-        memcpy(saved + o, ps->items[i]->data, sizeof(real) * tensor_numel(ps->items[i]));
-        o += tensor_numel(ps->items[i]);
-    }
     // The orientation term needs each shape's operators (fixed, from the shape alone).
     ShapeData xa = *x, ya = *y;
     double *ox = NULL, *oy = NULL;
@@ -70,11 +64,7 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
     graph_free(&g);
     free(ox);
     free(oy);
-    o = 0;
-    for (int i = 0; i < ps->n; i++) {
-        memcpy(ps->items[i]->data, saved + o, sizeof(real) * tensor_numel(ps->items[i]));
-        o += tensor_numel(ps->items[i]);
-    }
+    params_restore(ps, saved);
     params_zero_grad(ps);
     free(saved);
     if (rc) {

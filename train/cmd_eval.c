@@ -30,6 +30,7 @@
 #include "fmap/zoomout_range.h"
 #include "geom/mesh_io.h"
 #include "train/cli_args.h"
+#include "train/cli_callbacks.h"
 #include "train/commands.h"
 #include "train/adapt.h"
 #include "train/config.h"
@@ -142,18 +143,6 @@ static int choose_pairs(const CliOption *o, const char *value, DfmError *err) {
     return value && !*value ? -1 : 0;
 }
 
-static int render_option(const CliOption *o, const char *value, DfmError *err) {
-    (void)err;
-    char name[64];
-    snprintf(name, sizeof name, "--%s", o->name);
-    return viz_parse_render_option(o->target, name, value) < 0 ? -1 : 0;
-}
-
-static int pointmap_option(const CliOption *o, const char *value, DfmError *err) {
-    (void)err;
-    return (*(int *)o->target = config_pointmap_parse(value)) < 0 ? -1 : 0;
-}
-
 int cmd_eval(int argc, char **argv) {
     const char *data = NULL, *out_dir_arg = NULL;
     PairsChoice pc = {0};
@@ -183,7 +172,7 @@ int cmd_eval(int argc, char **argv) {
          "FROM fmap or features: the point map from the functional map (nearest neighbours\n"
          "in the spectral embedding) or from the features (cosine nearest neighbours, as\n"
          "ULRSSM); with ZoomOut, its starting map (default: the checkpoint's eval.pointmap)",
-         .call = pointmap_option, .what = "fmap or features"},
+         .call = cli_pointmap_option, .what = "fmap or features"},
         {"adapt", 0, CLI_INT, &adapt.steps, "N",
          "fine-tune a copy of the network on each pair for N steps of the model's\n"
          "unsupervised loss before its map is taken (test-time adaptation; the weights are\n"
@@ -200,9 +189,9 @@ int cmd_eval(int argc, char **argv) {
          "source and target from the front and the back, the target coloured through the\n"
          "map by the source's colours (its normalised coordinates as RGB)",
          .lo = 0, .hi = 1000000, .what = "a number of pairs >= 0"},
-        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = render_option,
+        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = cli_render_option,
          .what = VIZ_RENDER_UP_VALUES},
-        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = render_option,
+        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = cli_render_option,
          .what = VIZ_RENDER_FRONT_VALUES},
         {"render-width", 0, CLI_INT, &vopt.width, "W", VIZ_RENDER_WIDTH_HELP, .lo = 800, .hi = 8000,
          .what = "a width in pixels, 800..8000"},

@@ -35,6 +35,7 @@
 #include "geom/op_cache.h"
 #include "geom/vts_io.h"
 #include "train/cli_args.h"
+#include "train/cli_callbacks.h"
 #include "train/commands.h"
 #include "train/match.h"
 #include "viz/pair_image.h"
@@ -86,18 +87,6 @@ static int choose_method(const CliOption *o, const char *value, DfmError *err) {
     return 0;
 }
 
-static int render_option(const CliOption *o, const char *value, DfmError *err) {
-    (void)err;
-    char name[64];
-    snprintf(name, sizeof name, "--%s", o->name);
-    return viz_parse_render_option(o->target, name, value) < 0 ? -1 : 0;
-}
-
-static int pointmap_option(const CliOption *o, const char *value, DfmError *err) {
-    (void)err;
-    return (*(int *)o->target = config_pointmap_parse(value)) < 0 ? -1 : 0;
-}
-
 int cmd_match(int argc, char **argv) {
     MatchArgs a = match_args_defaults();
     const char *out = NULL, *gt[2] = {NULL, NULL}, *render = NULL, *fmap_out = NULL;
@@ -114,7 +103,7 @@ int cmd_match(int argc, char **argv) {
         {"pointmap", 0, CLI_CALL, &a.pointmap, "FROM",
          "with --model, FROM fmap or features: the point map from the functional map or\n"
          "from the features (cosine nearest neighbours); default the checkpoint's eval.pointmap",
-         .call = pointmap_option, .what = "fmap or features"},
+         .call = cli_pointmap_option, .what = "fmap or features"},
         {"adapt", 0, CLI_INT, &a.adapt.steps, "N",
          "with --model: fine-tune a copy of the network on this pair for N steps of the\n"
          "model's unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)",
@@ -143,9 +132,9 @@ int cmd_match(int argc, char **argv) {
          "back, the source coloured by its normalised coordinates as RGB, the target by the\n"
          "same colours carried through the map",
          .what = "a .png path"},
-        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = render_option,
+        {"render-up", 0, CLI_CALL, &vopt, "AXIS", VIZ_RENDER_UP_HELP, .call = cli_render_option,
          .what = VIZ_RENDER_UP_VALUES},
-        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = render_option,
+        {"render-front", 0, CLI_CALL, &vopt, "SIDE", VIZ_RENDER_FRONT_HELP, .call = cli_render_option,
          .what = VIZ_RENDER_FRONT_VALUES},
         {"render-width", 0, CLI_INT, &vopt.width, "W", VIZ_RENDER_WIDTH_HELP, .lo = 800, .hi = 8000,
          .what = "a width in pixels, 800..8000"},

@@ -74,13 +74,8 @@ int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100
     // The forward clamps the diffusion times in place (diffusion_clamp_time): keep the
     // parameters as they were, so that the training state is exactly that of a run without
     // validation (the evaluation itself sees the clamped times, as dfm eval does).
-    const ParamSet *ps = &net->params;
-    size_t n_par = 0;
-    for (int i = 0; i < ps->n; i++) n_par += tensor_numel(ps->items[i]);
-    real *saved = malloc(sizeof(real) * (n_par > 0 ? n_par : 1));
+    real *saved = params_save(&net->params);
     if (!saved) return dfm_error_set(err, "validation: out of memory");
-    for (size_t i = 0, o = 0; i < (size_t)ps->n; o += tensor_numel(ps->items[i]), i++)
-        memcpy(saved + o, ps->items[i]->data, sizeof(real) * tensor_numel(ps->items[i]));
     bool training = g->training, record = g->record;
     g->training = false;
     g->record = false;
@@ -130,8 +125,7 @@ int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100
     graph_reset(g);
     g->training = training;
     g->record = record;
-    for (size_t i = 0, o = 0; i < (size_t)ps->n; o += tensor_numel(ps->items[i]), i++)
-        memcpy(ps->items[i]->data, saved + o, sizeof(real) * tensor_numel(ps->items[i]));
+    params_restore(&net->params, saved);
     free(saved);
     if (rc) return -1;
     FmapEvalSummary sum;

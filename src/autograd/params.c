@@ -67,6 +67,21 @@ void params_zero_grad(ParamSet *ps) {
         memset(ps->items[i]->grad, 0, tensor_numel(ps->items[i]) * sizeof(real));
 }
 
+real *params_save(const ParamSet *ps) {
+    size_t n = params_count(ps), o = 0;
+    real *saved = malloc(sizeof(real) * (n ? n : 1));
+    if (!saved) return NULL;
+    for (int i = 0; i < ps->n; o += tensor_numel(ps->items[i]), i++)
+        memcpy(saved + o, ps->items[i]->data, sizeof(real) * tensor_numel(ps->items[i]));
+    return saved;
+}
+
+void params_restore(ParamSet *ps, const real *saved) {
+    size_t o = 0;
+    for (int i = 0; i < ps->n; o += tensor_numel(ps->items[i]), i++)
+        memcpy(ps->items[i]->data, saved + o, sizeof(real) * tensor_numel(ps->items[i]));
+}
+
 void params_init_uniform(Tensor *t, double bound, Rng *rng) {
     size_t n = tensor_numel(t);
     for (size_t i = 0; i < n; i++) t->data[i] = (real)((2.0 * rng_uniform(rng) - 1.0) * bound);
