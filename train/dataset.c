@@ -187,9 +187,9 @@ int dataset_open(Dataset *ds, const char *dir, const char *train_list, const cha
     return 0;
 }
 
-int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *err) {
-    memset(ds, 0, sizeof *ds);
-    if (n < 1) return dfm_error_set(err, "dataset_from_files: no mesh files given");
+// A dataset of n loose shapes (no directory, no split files): every shape is both a training
+// and a test shape, in the given order. Returns 0 or -1 with err (ds freed).
+static int dataset_alloc_loose(Dataset *ds, int n, DfmError *err) {
     snprintf(ds->dir, sizeof ds->dir, ".");
     ds->shapes = calloc((size_t)n, sizeof *ds->shapes);
     ds->train = malloc((size_t)n * sizeof *ds->train);
@@ -199,6 +199,14 @@ int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *e
         return dfm_error_set(err, "dataset: out of memory");
     }
     ds->n = ds->n_train = ds->n_test = n;
+    for (int i = 0; i < n; i++) ds->train[i] = ds->test[i] = i;
+    return 0;
+}
+
+int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *err) {
+    memset(ds, 0, sizeof *ds);
+    if (n < 1) return dfm_error_set(err, "dataset_from_files: no mesh files given");
+    if (dataset_alloc_loose(ds, n, err)) return -1;
     for (int i = 0; i < n; i++) {
         Shape *s = &ds->shapes[i];
         struct stat st;
@@ -216,7 +224,6 @@ int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *e
             dataset_free(ds, NULL);
             return -1;
         }
-        ds->train[i] = ds->test[i] = i;
     }
     return 0;
 }
@@ -224,20 +231,11 @@ int dataset_from_files(Dataset *ds, const char *const *paths, int n, DfmError *e
 int dataset_from_meshes(Dataset *ds, const Mesh *const *meshes, const char *const *names, int n, DfmError *err) {
     memset(ds, 0, sizeof *ds);
     if (n < 1) return dfm_error_set(err, "dataset_from_meshes: no meshes given");
-    snprintf(ds->dir, sizeof ds->dir, ".");
-    ds->shapes = calloc((size_t)n, sizeof *ds->shapes);
-    ds->train = malloc((size_t)n * sizeof *ds->train);
-    ds->test = malloc((size_t)n * sizeof *ds->test);
-    if (!ds->shapes || !ds->train || !ds->test) {
-        dataset_free(ds, NULL);
-        return dfm_error_set(err, "dataset: out of memory");
-    }
-    ds->n = ds->n_train = ds->n_test = n;
+    if (dataset_alloc_loose(ds, n, err)) return -1;
     for (int i = 0; i < n; i++) {
         Shape *s = &ds->shapes[i];
         snprintf(s->name, sizeof s->name, "%s", names[i]);
         snprintf(s->path, sizeof s->path, "%s", names[i]);
-        ds->train[i] = ds->test[i] = i;
         int rc = mesh_copy(&s->mesh, meshes[i]) ? dfm_error_set(err, "%s: out of memory", names[i])
                                                   : mesh_normalize(&s->mesh, &s->norm, err);
         if (rc) {
