@@ -19,8 +19,8 @@ static uint64_t pair_seed(const DfmConfig *cfg, const ShapeData *x, const ShapeD
     return dfm_hash_combine(h, dfm_hash64(y->shape->name, strlen(y->shape->name), 0x5AD0A7ULL));
 }
 
-int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out, double *loss_first, double *loss_last, PipelineModel *m,
-                        const ShapeData *x, const ShapeData *y, const AdaptParams *p, DfmError *err) {
+int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out, double *loss_first,
+                        double *loss_last, PipelineModel *m, const ShapeData *x, const ShapeData *y, const AdaptParams *p, DfmError *err) {
     *A_out = *B_out = NULL;
     if (Fx_out) *Fx_out = NULL;
     if (Fy_out) *Fy_out = NULL;
@@ -32,9 +32,8 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
     // The orientation term needs each shape's operators (fixed, from the shape alone).
     ShapeData xa = *x, ya = *y;
     double *ox = NULL, *oy = NULL;
-    bool supervised = false;
     int rc = 0;
-    if (loss_term_active(LOSS_ORIENT, supervised, cfg->loss.weight)) {
+    if (loss_term_active(LOSS_ORIENT, false, cfg->loss.weight)) {  // (adapt_check: unsupervised)
         rc = pipeline_orientation_operators(&ox, &xa, err);
         if (!rc) rc = pipeline_orientation_operators(&oy, &ya, err);
         xa.orient = ox, ya.orient = oy;
@@ -51,7 +50,7 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
     if (p->lr > 0) ac.lr = p->lr;
     Adam opt;
     bool opt_ok = !rc && adam_init(&opt, ps, ac) == 0;
-    if (!rc && !opt_ok) rc = dfm_error_set(err, "out of memory");
+    if (!rc && !opt_ok) rc = dfm_error_set(err, "pair %s -> %s: out of memory", x->shape->name, y->shape->name);
     for (int s = 0; s < p->steps && !rc; s++) {
         PipelineStep res;
         rc = pipeline_train_step(&g, &m->net, &opt, cfg, &xa, &ya, NULL, &data_rng, &res, err);
