@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# tools/make_remesh_mix.sh [SRC] [OUT]: a training dataset with other triangulations of the
+# training shapes, for remeshing augmentation (README "Robustness to the mesh").
+#
+# The WTFM and SURFMNet models trained on FAUST_r alone see one triangulation (FAUST_r's
+# remeshing) and lose 1-6 points on the anisotropic test set. This script writes
+# `dfm perturb` copies of every shape of SRC/train.txt (aniso and decimate variants, seed 11:
+# other draws than the seed-1 test sets) and a dataset OUT that holds, as symlinks,
+#   off/NAME.off          the original shapes          corres/NAME.vts
+#   off/aniso_NAME.off    anisotropically remeshed      corres/aniso_NAME.vts
+#   off/dec_NAME.off      decimated to 2-3k vertices    corres/dec_NAME.vts
+# with the lists
+#   train.txt   the first N_TRAIN shapes of SRC/train.txt in all three versions (default 70),
+#               then the validation shapes
+#   val.txt     the remaining shapes of SRC/train.txt, original and anisotropic: dfm train
+#               takes them out of train.txt (data.val_list), and no other version of them
+#               is in train.txt
+#   test.txt    SRC/test.txt (the originals), so `dfm eval --test` on OUT is the clean test set.
+# The ground truth is carried through by dfm perturb, so validation pairs mixing an original
+# and a remeshed shape are scored exactly. The generated data stays out of the repository
+# (derived from the licensed data): only this script and its seed are committed.
+set -euo pipefail
+src=${1:-${DFM_DATA:-../shared/data}/FAUST_r}
+out=${2:-runs/augdata/faust_r_remesh_mix}
+build=${BUILD:-build/release}
+seed=${SEED:-11}
+n_train=${N_TRAIN:-70}
+[ -f "$src/train.txt" ] || { echo "make_remesh_mix: $src/train.txt not found (SRC: a dataset directory)" >&2; exit 1; }
+cmake --build "$build" --target dfm -j2 >/dev/null
+src=$(cd "$src" && pwd)
+mkdir -p "$out"
+out=$(cd "$out" && pwd)
+gen=$out/generated
+if [ ! -f "$gen/aniso/test.txt" ] || [ ! -f "$gen/decimate/test.txt" ]; then
+  "$build/dfm" perturb "$src" --out "$gen" --list train.txt --variants aniso,decimate --seed "$seed"
+fi
+mkdir -p "$out/off" "$out/corres"
+link() {  # from-dir name prefix
+  ln -sfn "$1/off/$2.off" "$out/off/$3$2.off"
+  ln -sfn "$1/corres/$2.vts" "$out/corres/$3$2.vts"
+}
+mapfile -t names < <(grep -v '^[[:space:]]*$' "$src/train.txt")
+: > "$out/train.txt.tmp"
+: > "$out/val.txt.tmp"
+for i in "${!names[@]}"; do
+  n=${names[$i]}
+  link "$src" "$n" ""
+  link "$gen/aniso" "$n" aniso_
+  link "$gen/decimate" "$n" dec_
+  if [ "$i" -lt "$n_train" ]; then
+    printf '%s\naniso_%s\ndec_%s\n' "$n" "$n" "$n" >> "$out/train.txt.tmp"
+  else
+    printf '%s\n' "$n" >> "$out/val.txt.tmp"
+  fi
+done
+# The validation list: originals first, then their anisotropic versions.
+sed 's/^/aniso_/' "$out/val.txt.tmp" > "$out/val_aniso.tmp"
+cat "$out/val_aniso.tmp" >> "$out/val.txt.tmp"
+cat "$out/val.txt.tmp" >> "$out/train.txt.tmp"
+rm -f "$out/val_aniso.tmp"
+while read -r n; do [ -n "$n" ] && link "$src" "$n" ""; done < "$src/test.txt"
+cp "$src/test.txt" "$out/test.txt.tmp"
+for f in train val test; do mv "$out/$f.txt.tmp" "$out/$f.txt"; done
+n_val=$(wc -l < "$out/val.txt")
+echo "make_remesh_mix: $out: $(( $(wc -l < "$out/train.txt") - n_val )) training shapes, $n_val validation shapes"
