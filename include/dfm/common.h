@@ -18,6 +18,10 @@
 
 #include <stdbool.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 // Marks the functions libdfm exports; everything else in the library is hidden.
 #define DFM_API __attribute__((visibility("default")))
 
@@ -42,5 +46,9 @@ enum {
 // "MAJOR.MINOR.PATCH" of the library (may differ from the header's DFM_VERSION_* when an
 // application runs against another build).
 DFM_API const char *dfm_version(void);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -13,6 +13,10 @@
 
 #include "dfm/common.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 // Inputs:  evals (k) ascending; evecs (nv, k); times (nt) >= 0, or NULL for dfm's default
 //          times logspace(-2, 0, nt) (the DiffusionNet reference's, for unit-area meshes).
 // Outputs: hks (nv, nt). Returns 0, or -1 with err set (sizes, a negative time).
@@ -23,5 +27,9 @@ DFM_API int dfm_hks(double *hks, const double *evals, const double *evecs, int n
 //          energies (100 is usual).
 // Outputs: wks (nv, ne). Returns 0, or -1 with err set.
 DFM_API int dfm_wks(double *wks, const double *evals, const double *evecs, int nv, int k, int ne, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

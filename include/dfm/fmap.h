@@ -10,6 +10,10 @@
 
 #include "dfm/common.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 // The point map of a functional map: each src vertex goes to the tgt vertex whose row of
 // Phi_tgt C^T is nearest (Euclidean, exact; ties to the lower id) to its row of Phi_src.
 // Inputs:  c (k_src, k_tgt); evecs_src (nv_src, ld_src), evecs_tgt (nv_tgt, ld_tgt) with
@@ -36,5 +40,9 @@ DFM_API int dfm_fmap_from_pointmap(double *c, const int *map, int k_src, int k_t
 DFM_API int dfm_zoomout(double *c, int *map, const double *c_init, int k0, int k1, int step,
                         const double *evecs_src, const double *mass_src, int nv_src, int ld_src,
                         const double *evecs_tgt, int nv_tgt, int ld_tgt, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

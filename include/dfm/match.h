@@ -15,6 +15,10 @@
 #include "dfm/mesh.h"
 #include "dfm/model.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 // Inputs:  src, tgt meshes (may be the same handle); model or NULL (axiomatic);
 //          zoomout_k0, zoomout_k1: -1, -1 for dfm match's default (with a model its
 //          eval.zoomout, without none), 0, 0 for no ZoomOut, else ZoomOut from k0 to k1
@@ -24,5 +28,9 @@
 // Returns 0, or -1 with err set (bad ranges, a mesh with too few vertices, solver failure).
 DFM_API int dfm_match(int *map, const DfmMesh *src, const DfmMesh *tgt, DfmModel *model, int zoomout_k0,
                       int zoomout_k1, int flags, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

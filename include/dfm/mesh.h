@@ -10,6 +10,10 @@
 
 #include "dfm/common.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct DfmMesh DfmMesh;
 
 // Reads a mesh; the format comes from the extension (.off, .obj, .ply, any case).
@@ -43,5 +47,9 @@ DFM_API double dfm_mesh_area(const DfmMesh *mesh);
 // Writes ASCII OFF, coordinates in round-trip precision (a read gives the same doubles),
 // atomically (a temporary file renamed over path). Returns 0 or -1 with err set.
 DFM_API int dfm_mesh_write_off(const char *path, const DfmMesh *mesh, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -14,6 +14,10 @@
 #include "dfm/common.h"
 #include "dfm/mesh.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 typedef struct DfmModel DfmModel;
 
 // Returns the model, or NULL with err naming the file and the problem (not a checkpoint,
@@ -30,5 +34,9 @@ DFM_API int dfm_model_num_eigenpairs(const DfmModel *model);
 // Inputs:  flags: 0 or DFM_NO_CACHE (dfm/common.h).
 // Outputs: features (V, P), P = dfm_model_num_features. Returns 0, or -1 with err set.
 DFM_API int dfm_model_features(float *features, DfmModel *model, const DfmMesh *mesh, int flags, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

@@ -15,6 +15,10 @@
 #include "dfm/common.h"
 #include "dfm/mesh.h"
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 // The number of stored entries of L (the diagonal and both triangles).
 // Returns it, or -1 with err set (e.g. a vertex in no face).
 DFM_API int dfm_laplacian_nnz(const DfmMesh *mesh, DfmError *err);
@@ -31,5 +35,9 @@ DFM_API int dfm_laplacian(int *row_ptr, int *cols, double *vals, double *mass, c
 //          eigenvectors as columns; mass (V), or NULL.
 // Returns 0, or -1 with err set.
 DFM_API int dfm_eigenbasis(double *evals, double *evecs, double *mass, const DfmMesh *mesh, int k, DfmError *err);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif

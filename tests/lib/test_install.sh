@@ -43,6 +43,25 @@ awk '/<!-- c-example: tested by tests\/lib\/test_install.sh -->/ {on = 1; next}
      on && /^```c/ {inb = 1; next} inb && /^```/ {exit} inb {print}' "$S/README.md" > "$T/readme.c"
 check "README has the C example" "[ -s '$T/readme.c' ]"
 build "README example (pkg-config, shared)" "$T/readme.c" "$T/readme" "\$(pkg-config --cflags --libs dfm)"
+# The headers from C++: extern "C" linkage (without it the link fails on mangled names).
+if command -v c++ > /dev/null; then
+  cat > "$T/cxx.cpp" <<'CXX'
+#include <dfm/dfm.h>
+#include <cstdio>
+#include <cstring>
+int main() {
+    DfmError err = {};
+    std::printf("%s\n", dfm_version());
+    DfmMesh *m = dfm_mesh_read("/nonexistent/x.off", &err);  // fails: the error comes back
+    return (m == nullptr && err.failed && std::strstr(err.msg, "x.off")) ? 0 : 1;
+}
+CXX
+  check "the headers build and link from C++ (extern \"C\")" \
+    "c++ -std=c++17 -Wall -Wextra -Werror -pedantic '$T/cxx.cpp' -o '$T/cxx' \$(pkg-config --cflags --libs dfm) > '$T/cxx.log' 2>&1" ||
+    cat "$T/cxx.log"
+  check "the C++ program runs" "LD_LIBRARY_PATH='$P/lib' '$T/cxx' > '$T/cxx.out' 2>&1 && grep -q '^0\.1\.0' '$T/cxx.out'" ||
+    cat "$T/cxx.out"
+fi
 cmake -S "$S/examples" -B "$T/cmk" -DCMAKE_PREFIX_PATH="$P" -DCMAKE_C_FLAGS="$XFLAGS" > "$T/cmk.log" 2>&1 &&
   cmake --build "$T/cmk" > "$T/cmkb.log" 2>&1
 check "examples/CMakeLists.txt: find_package(dfm) and dfm::dfm build both examples" \
