@@ -7,6 +7,12 @@
 # the clean ones). The test sets (clean and the seed-1 perturbed sets of tools/robustness.sh)
 # use other shapes and other draws.
 # Two changes from faust_r_wtfm.yaml: the data, and a cosine schedule over 4000 steps.
+# Shipped: checkpoints/faust_r_wtfm_remesh.safetensors = best.safetensors of this config with
+# --set train.threads=1 (seed 1): step 1000, validation 2.572 (original pairs 2.253, anisotropic
+# 2.845, mixed 2.593; faust_r_wtfm.safetensors on the same pairs: 4.237 = 2.111 / 4.589 / 5.034).
+# Test (190 pairs): clean 2.324, aniso 2.876, decimate 2.513, noise 2.393 (README "Robustness").
+# Validation after step 1000: 2.59-2.65 to step 2500, then 2.71-2.83 (the later steps fit the
+# training triangulations; the cosine schedule did not prevent it).
 # Paths are relative to the directory dfm runs in (the repository root).
 data:
   dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh

@@ -7,6 +7,12 @@
 # anisotropic versions (12 shapes, 66 pairs), never trained on in any version; test: the 136 pairs
 # of the 17 test shapes (SMAL_r's own meshes).
 # Two changes from smal_r_wtfm.yaml: the data, and a cosine schedule over the 3000 steps.
+# Shipped as checkpoints/smal_r_wtfm_remesh.safetensors (best.safetensors, --set train.threads=1,
+# seed 1): step 1500, validation 4.091 (original pairs 3.459, anisotropic 4.481, mixed 4.191;
+# smal_r_wtfm.safetensors on the same pairs: 7.850 = 4.730 / 6.486 / 9.718); validation then rose
+# to 6.1 by step 3000. But on the test pairs it scores 13.95 against smal_r_wtfm's 4.882: it fails
+# on the two test hippos (47 against 9.2; the other 105 pairs 3.74 against 3.54). No hippo is among
+# the 6 validation shapes, so the validation split could not see it (README "Results on SMAL_r").
 # Paths are relative to the repository root.
 data:
   dir: runs/augdata/smal_r_remesh_mix   # made by tools/make_remesh_mix.sh

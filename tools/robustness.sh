@@ -9,6 +9,9 @@
 #    defaults: K = 35, orientation term, ZoomOut 35 -> 110) on the same pairs.
 # Every run's log and per-pair CSV are kept under OUT; the summary is OUT/summary.txt. A step
 # whose log already holds its result is not run again (delete the log to rerun it).
+#   MODELS="wtfm wtfm_remesh"   the checkpoints scored (checkpoints/faust_r_<model>.safetensors;
+#                               default: unsupervised supervised wtfm supervised_wtfm wtfm_remesh)
+#   AXIOMATIC=0                 skip the axiomatic baseline
 # Takes about an hour on 2 shared cores (ZoomOut doubles it). The generated data stays out of the repository
 # (derived from the licensed FAUST data): only this script and the seed are committed.
 set -euo pipefail
@@ -40,10 +43,12 @@ run_eval() {  # model set zoomout(0|1)
   median=$(awk '/median pair x100/ {print $NF; exit}' "$out/$tag.log")
   echo "$tag mean $mean median $median" | tee -a "$summary"
 }
-for model in unsupervised supervised; do
+read -r -a models <<< "${MODELS:-unsupervised supervised wtfm supervised_wtfm wtfm_remesh}"
+for model in "${models[@]}"; do
   for s in clean "${sets[@]}"; do run_eval "$model" "$s" 0; done
 done
 for s in clean "${sets[@]}"; do
+  [ "${AXIOMATIC:-1}" = 0 ] && break
   if ! grep -q '^bench axiomatic_faust:' "$out/axiomatic_$s.log" 2>/dev/null; then
     OUT=$out/axiomatic_$s BENCH_ARGS="--faust $(dir_of "$s")" bash bench/axiomatic_faust.sh "$build" 1:0 \
       > "$out/axiomatic_$s.log" 2>&1
@@ -51,7 +56,7 @@ for s in clean "${sets[@]}"; do
   echo "axiomatic_$s $(grep '^bench axiomatic_faust:' "$out/axiomatic_$s.log")" | tee -a "$summary"
 done
 if [ -n "${ZOOMOUT:-}" ]; then
-  for model in unsupervised supervised; do
+  for model in "${models[@]}"; do
     for s in clean "${sets[@]}"; do run_eval "$model" "$s" 1; done
   done
 fi
