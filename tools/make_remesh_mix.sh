@@ -19,6 +19,7 @@
 # The ground truth is carried through by dfm perturb, so validation pairs mixing an original
 # and a remeshed shape are scored exactly. The generated data stays out of the repository
 # (derived from the licensed data): only this script and its seed are committed.
+# DFM_BIN: the dfm program to use (default: build it in BUILD, default build/release).
 set -euo pipefail
 src=${1:-${DFM_DATA:-../shared/data}/FAUST_r}
 out=${2:-runs/augdata/faust_r_remesh_mix}
@@ -26,13 +27,13 @@ build=${BUILD:-build/release}
 seed=${SEED:-11}
 n_train=${N_TRAIN:-70}
 [ -f "$src/train.txt" ] || { echo "make_remesh_mix: $src/train.txt not found (SRC: a dataset directory)" >&2; exit 1; }
-cmake --build "$build" --target dfm -j2 >/dev/null
+if [ -n "${DFM_BIN:-}" ]; then dfm=$DFM_BIN; else cmake --build "$build" --target dfm -j2 >/dev/null; dfm=$build/dfm; fi
 src=$(cd "$src" && pwd)
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 gen=$out/generated
 if [ ! -f "$gen/aniso/test.txt" ] || [ ! -f "$gen/decimate/test.txt" ]; then
-  "$build/dfm" perturb "$src" --out "$gen" --list train.txt --variants aniso,decimate --seed "$seed"
+  "$dfm" perturb "$src" --out "$gen" --list train.txt --variants aniso,decimate --seed "$seed"
 fi
 mkdir -p "$out/off" "$out/corres"
 link() {  # from-dir name prefix

@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# tools/make_remesh_mix.sh on 4 real FAUST_r training shapes (N_TRAIN=3): the lists hold what its
+# header says (3 shapes x 3 versions + the validation shape in 2 versions in train.txt, those 2 in
+# val.txt, no decimated copy of the validation shape anywhere), every link resolves, every copy
+# has its ground truth with the template's line count, dfm train accepts the set (validation
+# shapes taken out of training), and a second run writes the same lists and files.
+# Skipped without the data, a failure under CI=true. About 5 s of CPU.
+set -uo pipefail
+DFM_BIN=${DFM_BIN:?DFM_BIN must point to the dfm program}
+SRC_DIR=${DFM_SOURCE_DIR:-.}
+data=${DFM_DATA:-${DFM_DATA_DEFAULT:-../shared/data}}
+if [ ! -f "$data/FAUST_r/train.txt" ]; then
+  if [ "${CI:-}" = "true" ]; then echo "FAUST_r data missing under '$data' (set DFM_DATA); CI=true: failing"; exit 1; fi
+  echo "SKIPPED: FAUST_r data missing under '$data' (set DFM_DATA)"; exit 77
+fi
+tmp=$(mktemp -d "${TMPDIR:-/tmp}/dfm_test_remesh_mix.XXXXXX")
+trap 'rm -rf "$tmp"' EXIT
+export DFM_CACHE="$tmp/cache" DFM_BIN
+fails=0
+check() {  # description, command...
+  local what=$1; shift
+  if "$@"; then echo "ok: $what"; else echo "FAIL: $what"; fails=$((fails+1)); fi
+}
+# A 4-shape source dataset: tr_reg_000-003 of FAUST_r.
+src=$tmp/src; mkdir -p "$src/off" "$src/corres"
+for i in 000 001 002 003; do
+  ln -s "$(cd "$data/FAUST_r" && pwd)/off/tr_reg_$i.off" "$src/off/"
+  ln -s "$(cd "$data/FAUST_r" && pwd)/corres/tr_reg_$i.vts" "$src/corres/"
+  echo "tr_reg_$i" >> "$src/train.txt"
+done
+echo tr_reg_003 > "$src/test.txt"
+out=$tmp/mix
+N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$out" > "$tmp/log" 2>&1
+check "make_remesh_mix exits 0" [ $? -eq 0 ] || cat "$tmp/log"
+check "it reports 9 training and 2 validation shapes" grep -q "9 training shapes, 2 validation shapes" "$tmp/log"
+printf '%s\n' tr_reg_000 aniso_tr_reg_000 dec_tr_reg_000 tr_reg_001 aniso_tr_reg_001 dec_tr_reg_001 \
+  tr_reg_002 aniso_tr_reg_002 dec_tr_reg_002 tr_reg_003 aniso_tr_reg_003 > "$tmp/want_train"
+printf '%s\n' tr_reg_003 aniso_tr_reg_003 > "$tmp/want_val"
+check "train.txt: 3 shapes x 3 versions, then the validation shapes" cmp -s "$tmp/want_train" "$out/train.txt"
+check "val.txt: the held-out shape, original and anisotropic" cmp -s "$tmp/want_val" "$out/val.txt"
+check "no decimated copy of the validation shape is listed" bash -c "! grep -q dec_tr_reg_003 '$out/train.txt' '$out/val.txt'"
+bad=0
+while read -r n; do
+  [ -r "$out/off/$n.off" ] && [ -r "$out/corres/$n.vts" ] || { echo "missing: $n"; bad=1; continue; }
+  base=tr_reg_${n##*tr_reg_}  # the source shape of a copy
+  [ "$(wc -l < "$out/corres/$n.vts")" -eq "$(wc -l < "$src/corres/$base.vts")" ] ||
+    { echo "ground truth length differs: $n"; bad=1; }
+done < <(cat "$out/train.txt" "$out/test.txt")
+check "every listed shape has a mesh and a ground truth of the template's length" [ $bad -eq 0 ]
+nv_a=$(sed -n 2p "$out/off/aniso_tr_reg_000.off" | awk '{print $1}')
+nv_d=$(sed -n 2p "$out/off/dec_tr_reg_000.off" | awk '{print $1}')
+check "the copies are other triangulations (aniso $nv_a, decimate $nv_d vertices)" \
+  [ "$nv_a" -ge 4600 ] && [ "$nv_a" -le 6400 ] && [ "$nv_d" -ge 2000 ] && [ "$nv_d" -le 3000 ]
+cat > "$tmp/cfg.yaml" <<CFG
+data:
+  dir: $out
+  val_list: val.txt
+model:
+  width: 8
+  n_blocks: 1
+  mlp_hidden: 8
+  out_features: 8
+  k_eig: 16
+  input: wks
+  n_descr: 8
+fmap:
+  k: 8
+train:
+  steps: 2
+  log_every: 1
+  checkpoint_every: 0
+  threads: 1
+  out_dir: $tmp/run
+eval:
+  every: 2
+CFG
+"$DFM_BIN" train "$tmp/cfg.yaml" > "$tmp/train.log" 2>&1
+check "dfm train runs on it with its validation list" [ $? -eq 0 ] || tail -20 "$tmp/train.log"
+check "9 training shapes, 2 validation shapes (taken out of train.txt)" \
+  grep -q "9 training shapes, 2 validation shapes" "$tmp/train.log"
+cp "$out/train.txt" "$tmp/train1"; md5sum "$out"/generated/*/off/*.off | awk '{print $1}' > "$tmp/md5_1"
+rm -rf "$out"
+N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$out" > "$tmp/log2" 2>&1
+md5sum "$out"/generated/*/off/*.off | awk '{print $1}' > "$tmp/md5_2"
+check "a second run writes the same lists and meshes" cmp -s "$tmp/md5_1" "$tmp/md5_2"
+check "... and the same train.txt" cmp -s "$tmp/train1" "$out/train.txt"
+N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$tmp/nonexistent" "$tmp/x" > "$tmp/log3" 2>&1
+check "a missing source is a clear error" [ $? -ne 0 ] && grep -q "nonexistent/train.txt not found" "$tmp/log3"
+[ $fails -eq 0 ] && echo "all checks passed" || echo "$fails check(s) failed"
+exit $((fails > 0))
