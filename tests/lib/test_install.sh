@@ -57,7 +57,7 @@ int main() {
 }
 CXX
   check "the headers build and link from C++ (extern \"C\")" \
-    "c++ -std=c++17 -Wall -Wextra -Werror -pedantic '$T/cxx.cpp' -o '$T/cxx' \$(pkg-config --cflags --libs dfm) > '$T/cxx.log' 2>&1" ||
+    "c++ -std=c++17 -Wall -Wextra -Werror -pedantic $XFLAGS '$T/cxx.cpp' -o '$T/cxx' \$(pkg-config --cflags --libs dfm) > '$T/cxx.log' 2>&1" ||
     cat "$T/cxx.log"
   check "the C++ program runs" "LD_LIBRARY_PATH='$P/lib' '$T/cxx' > '$T/cxx.out' 2>&1 && grep -q '^0\.1\.0' '$T/cxx.out'" ||
     cat "$T/cxx.out"
