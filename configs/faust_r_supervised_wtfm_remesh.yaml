@@ -4,6 +4,11 @@
 # validation pairs among tr_reg_070-079, original and anisotropic (190 pairs).
 # One change from faust_r_supervised_wtfm.yaml: the data (and 2500 steps instead of 3000, to fit
 # the session; its cosine schedule ends at the last step either way).
+# Shipped: checkpoints/faust_r_supervised_wtfm_remesh.safetensors = best.safetensors of this config
+# with --set train.threads=1 (seed 1): step 2500, validation 2.347 (original pairs 2.102,
+# anisotropic 2.629, mixed 2.331; faust_r_supervised_wtfm.safetensors on the same pairs 2.396 =
+# 2.058 / 2.690 / 2.416). Test (190 pairs): clean 2.200 (tr_reg_092 2.11, which fails with
+# faust_r_supervised_wtfm: 24.6), aniso 2.671, decimate 2.393, noise 2.247.
 # Paths are relative to the directory dfm runs in (the repository root).
 data:
   dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh
