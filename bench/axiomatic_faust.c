@@ -201,7 +201,7 @@ int main(int argc, char **argv) {
         mesh_cpu[s] = bench_cpu_ms() - c0;
         mesh_ms[s] = shapes[s].ms_total;
         snprintf(path, sizeof path, "%s/corres/tr_reg_%03d.vts", dir, first + s);
-        if (vts_read(path, shapes[s].nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 1;
+        if (vts_read(path, shapes[s].ops.nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 1;
     }
     double mesh_wall_sum = 0, mesh_cpu_sum = 0;
     for (int s = 0; s < n_shapes; s++) mesh_wall_sum += mesh_ms[s], mesh_cpu_sum += mesh_cpu[s];
@@ -230,7 +230,7 @@ int main(int argc, char **argv) {
     for (int j = j_lo; j <= j_hi && ip < npairs; j++) {
         const AxiomaticShape *tg = &shapes[j];
         int *src = malloc(sizeof(int) * nvts[j]);
-        int nsrc = distinct(src, vts[j], nvts[j], tg->nv);
+        int nsrc = distinct(src, vts[j], nvts[j], tg->ops.nv);
         FmapGeoTable tab;
         double t0 = dfm_now_ms();
         int rc = euclid ? euclid_table(&tab, &tg->mesh, src, nsrc, &err)
@@ -255,7 +255,7 @@ int main(int argc, char **argv) {
                 ZoomOutParams zov = zo;
                 zov.n_samples = V->samples;
                 AxiomaticTimes tm;
-                int *p2p = malloc(sizeof(int) * sr->nv), *p2p_fm = malloc(sizeof(int) * sr->nv);
+                int *p2p = malloc(sizeof(int) * sr->ops.nv), *p2p_fm = malloc(sizeof(int) * sr->ops.nv);
                 maps[((size_t)i * nvar + v) * 2] = p2p, maps[((size_t)i * nvar + v) * 2 + 1] = p2p_fm;
                 DfmError e = {0};
                 double ta = dfm_now_ms(), ca = pair_threads > 1 ? thread_cpu_ms() : bench_cpu_ms();
@@ -285,8 +285,8 @@ int main(int argc, char **argv) {
                 *rb = *ra;
                 ra->seconds = (V->fit[ip] + V->p2p[ip]) / 1000.0;
                 rb->seconds = V->tot[ip] / 1000.0;
-                if (fmap_eval_pair(V->efm + V->nfm, &ra->err_x100, p2p_fm, sr->nv, vts[i], vts[j], n, &tab, &err) ||
-                    fmap_eval_pair(V->ezo + V->nzo, &rb->err_x100, p2p, sr->nv, vts[i], vts[j], n, &tab, &err))
+                if (fmap_eval_pair(V->efm + V->nfm, &ra->err_x100, p2p_fm, sr->ops.nv, vts[i], vts[j], n, &tab, &err) ||
+                    fmap_eval_pair(V->ezo + V->nzo, &rb->err_x100, p2p, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                     return fprintf(stderr, "%s\n", err.msg), 1;
                 V->nfm += n, V->nzo += n;
                 if (!quiet)
@@ -294,10 +294,10 @@ int main(int argc, char **argv) {
             }
             if (!quiet) printf("\n");
             fflush(stdout);
-            int *gt = malloc(sizeof(int) * sr->nv);
+            int *gt = malloc(sizeof(int) * sr->ops.nv);
             double e_gt = 0;
-            if (fmap_gt_pointmap(gt, sr->nv, vts[i], vts[j], n, tg->nv, &err) ||
-                fmap_eval_pair(NULL, &e_gt, gt, sr->nv, vts[i], vts[j], n, &tab, &err))
+            if (fmap_gt_pointmap(gt, sr->ops.nv, vts[i], vts[j], n, tg->ops.nv, &err) ||
+                fmap_eval_pair(NULL, &e_gt, gt, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                 return fprintf(stderr, "%s\n", err.msg), 1;
             floor_sum += e_gt;
             free(gt);

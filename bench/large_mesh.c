@@ -94,7 +94,7 @@ static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char
         snprintf(r->msg, sizeof r->msg, "%.250s", err.msg);
         return;
     }
-    int *map = malloc(sizeof(int) * (size_t)src.nv), *map_fm = malloc(sizeof(int) * (size_t)src.nv);
+    int *map = malloc(sizeof(int) * (size_t)src.ops.nv), *map_fm = malloc(sizeof(int) * (size_t)src.ops.nv);
     AxiomaticTimes tm;
     if (!map || !map_fm ||
         fmap_axiomatic_match(map, map_fm, &src, &tgt, &fp, k1 > k0 ? &zo : NULL, &tm, &err)) {
@@ -117,7 +117,7 @@ static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char
     r->ms[ST_ZOOM] = tm.zoomout_ms, r->cpu[ST_ZOOM] = tm.zoomout_cpu_ms;
     r->err_fm = euclid_error(map_fm, gt[0], gt[1], N_GT, &tgt.mesh);
     r->err_zo = euclid_error(map, gt[0], gt[1], N_GT, &tgt.mesh);
-    r->nv_src = src.nv, r->nv_tgt = tgt.nv;
+    r->nv_src = src.ops.nv, r->nv_tgt = tgt.ops.nv;
     r->ok = 1;
     free(map), free(map_fm);
     fmap_axiomatic_shape_free(&src), fmap_axiomatic_shape_free(&tgt);

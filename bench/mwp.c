@@ -110,7 +110,7 @@ static int run_dataset(const char *data, const char *set, int val, Variant *var,
         if (fmap_axiomatic_shape_load(&sh[s], path, &sp, &err)) return fprintf(stderr, "%s\n", err.msg), 0;
         mesh_ms += sh[s].ms_total;
         snprintf(path, sizeof path, "%s/%s/corres/%s.vts", data, set, names[s]);
-        if (vts_read(path, sh[s].nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 0;
+        if (vts_read(path, sh[s].ops.nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 0;
     }
     int npairs = ns * (ns - 1) / 2;
     if (npairs > max_pairs) npairs = max_pairs;
@@ -133,23 +133,23 @@ static int run_dataset(const char *data, const char *set, int val, Variant *var,
         for (int i = 0; i < j && ip < npairs; i++, ip++) {
             AxiomaticShape *sr = &sh[i];
             int n = nvts[i] < nvts[j] ? nvts[i] : nvts[j];
-            int *p_fm = malloc(sizeof(int) * sr->nv), *p = malloc(sizeof(int) * sr->nv);
+            int *p_fm = malloc(sizeof(int) * sr->ops.nv), *p = malloc(sizeof(int) * sr->ops.nv);
             double w0 = dfm_now_ms(), c0 = cpu_ms();
             AxiomaticTimes tm;
             if (fmap_axiomatic_match(p_fm, NULL, sr, tg, &fp, NULL, &tm, &err)) return fprintf(stderr, "%s\n", err.msg), 0;
             ms_fm[ip] = dfm_now_ms() - w0, cpu_fm[ip] = cpu_ms() - c0;
-            if (fmap_eval_pair(NULL, &e_fm[ip], p_fm, sr->nv, vts[i], vts[j], n, &tab, &err))
+            if (fmap_eval_pair(NULL, &e_fm[ip], p_fm, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                 return fprintf(stderr, "%s\n", err.msg), 0;
             if (!quiet) printf("  %s -> %s | fm %6.2f (%4.0f ms)", names[i], names[j], e_fm[ip], cpu_fm[ip]);
             FmapBasis bx = fmap_axiomatic_basis(tg), by = fmap_axiomatic_basis(sr);
             for (int v = 0; v < nvar; v++) {
                 MwpParams mp = var[v].p;
-                mp.clusters_x = tg->clusters.n == tg->nv ? &tg->clusters : NULL;
+                mp.clusters_x = tg->clusters.n == tg->ops.nv ? &tg->clusters : NULL;
                 double w1 = dfm_now_ms(), c1 = cpu_ms();
                 if (fmap_mwp_refine(NULL, p, p_fm, &bx, &by, &mp, &var[v].iters[ip], &err))
                     return fprintf(stderr, "%s\n", err.msg), 0;
                 var[v].ms[ip] = ms_fm[ip] + dfm_now_ms() - w1, var[v].cpu[ip] = cpu_fm[ip] + cpu_ms() - c1;
-                if (fmap_eval_pair(NULL, &var[v].err[ip], p, sr->nv, vts[i], vts[j], n, &tab, &err))
+                if (fmap_eval_pair(NULL, &var[v].err[ip], p, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                     return fprintf(stderr, "%s\n", err.msg), 0;
                 if (!quiet)
                     printf(" | %s %6.2f (%4.0f ms, %d it)", var[v].name, var[v].err[ip], var[v].cpu[ip], var[v].iters[ip]);
@@ -158,12 +158,12 @@ static int run_dataset(const char *data, const char *set, int val, Variant *var,
                 double c2 = cpu_ms();
                 if (fmap_axiomatic_match(p, NULL, sr, tg, &fp, &zo, &tm, &err)) return fprintf(stderr, "%s\n", err.msg), 0;
                 cpu_zo[ip] = cpu_ms() - c2;
-                if (fmap_eval_pair(NULL, &e_zo[ip], p, sr->nv, vts[i], vts[j], n, &tab, &err))
+                if (fmap_eval_pair(NULL, &e_zo[ip], p, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                     return fprintf(stderr, "%s\n", err.msg), 0;
                 if (!quiet) printf(" | zo %6.2f (%4.0f ms)", e_zo[ip], cpu_zo[ip]);
             }
-            if (fmap_gt_pointmap(p, sr->nv, vts[i], vts[j], n, tg->nv, &err) ||
-                fmap_eval_pair(NULL, &e_floor[ip], p, sr->nv, vts[i], vts[j], n, &tab, &err))
+            if (fmap_gt_pointmap(p, sr->ops.nv, vts[i], vts[j], n, tg->ops.nv, &err) ||
+                fmap_eval_pair(NULL, &e_floor[ip], p, sr->ops.nv, vts[i], vts[j], n, &tab, &err))
                 return fprintf(stderr, "%s\n", err.msg), 0;
             if (!quiet) printf("\n");
             fflush(stdout);

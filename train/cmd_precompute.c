@@ -1,6 +1,7 @@
 // dfm precompute MESH... [--k K] [--out DIR] [--cache DIR] [--no-cache] [--no-normalize]
 //
-// Builds (or loads from the operator cache, geom/op_cache.h) each mesh's operators: cotan
+// Builds (or loads from the operator cache, geom/op_cache.h; both through geom/shape_prepare.h,
+// as dfm train, eval and match) each mesh's operators: cotan
 // Laplacian, mass, K eigenpairs, tangent frames, gradX/gradY. Meshes are normalised (centred,
 // unit area) first unless --no-normalize. One progress line per mesh on stdout. With --out DIR,
 // writes DIR/<name>.evals.txt (K lines, "%.17g") and DIR/<name>.evecs.npy (V × K float64,
@@ -16,8 +17,8 @@
 #include "core/npy.h"
 #include "core/timer.h"
 #include "geom/mesh_io.h"
-#include "geom/mesh_normalize.h"
 #include "geom/op_cache.h"
+#include "geom/shape_prepare.h"
 #include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/fsutil.h"
@@ -120,13 +121,14 @@ int cmd_precompute(int argc, char **argv) {
         mesh_name(name, sizeof name, meshes[i]);
         double t0 = dfm_now_ms();
         OpCacheStatus st = OP_CACHE_DISABLED;
-        int ok = mesh_read(meshes[i], &m, &err) == 0;
-        if (ok && normalize) ok = mesh_normalize(&m, NULL, &err) == 0;
+        int ok = (normalize ? geom_shape_read(&m, NULL, meshes[i], &err) : mesh_read(meshes[i], &m, &err)) == 0;
         if (ok && k > m.nv - 1) {
             dfm_error_set(&err, "%s: --k %d needs more than %d vertices (the mesh has %d)", meshes[i], k, k, m.nv);
             ok = 0;
         }
-        if (ok) ok = op_cache_load_or_build(&cfg, &m, k, &ops, &st, &err) == 0;
+        ShapeOpsInfo info = {.status = OP_CACHE_DISABLED};
+        if (ok) ok = geom_shape_operators(&ops, &info, &m, &(ShapeOpsOptions){.k = k, .cache = &cfg}, &err) == 0;
+        st = info.status;
         if (ok && out_dir) {
             // Both files or neither: staged beside DIR, moved in together.
             StagedDir stage;

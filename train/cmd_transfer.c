@@ -25,8 +25,8 @@
 #include "fmap/fmap_file.h"
 #include "fmap/transfer.h"
 #include "geom/mesh_io.h"
-#include "geom/mesh_normalize.h"
 #include "geom/op_cache.h"
+#include "geom/shape_prepare.h"
 #include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/fsutil.h"
@@ -88,14 +88,7 @@ static int read_column(const char *path, int n_expected, char kind, int limit, i
 }
 
 // A mesh read and normalised as dfm match and eval do (their bases and keys are on it).
-static int read_normalised(Mesh *m, const char *path, DfmError *err) {
-    if (mesh_read(path, m, err)) return -1;
-    if (mesh_normalize(m, NULL, err)) {
-        mesh_free(m);
-        return -1;
-    }
-    return 0;
-}
+static int read_normalised(Mesh *m, const char *path, DfmError *err) { return geom_shape_read(m, NULL, path, err); }
 
 int cmd_transfer(int argc, char **argv) {
     const char *map_path = NULL, *fmap_path = NULL, *values = NULL, *out = NULL, *cache_dir = NULL;
@@ -208,8 +201,9 @@ int cmd_transfer(int argc, char **argv) {
         op_cache_default_config(&cc);
         cc.dir = cache_dir;
         cc.enabled = !no_cache;
-        if (op_cache_load_or_build(&cc, &ms, fm.from.k_eig, &os, NULL, &err) ||
-            op_cache_load_or_build(&cc, &mt, fm.to.k_eig, &ot, NULL, &err))
+        ShapeOpsOptions so = {.k = fm.from.k_eig, .cache = &cc, .parts = OPERATORS_SPECTRUM},
+                        to = {.k = fm.to.k_eig, .cache = &cc, .parts = OPERATORS_SPECTRUM};
+        if (geom_shape_operators(&os, NULL, &ms, &so, &err) || geom_shape_operators(&ot, NULL, &mt, &to, &err))
             goto done;
         FmapBasis bs = {os.nv, os.k, os.evecs, os.mass, os.evals}, bt = {ot.nv, ot.k, ot.evecs, ot.mass, ot.evals};
         if (labels ? fmap_transfer_labels(ival_t, fm.c, fm.rows, fm.cols, &bs, &bt, ival_s, &err)

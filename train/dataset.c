@@ -11,6 +11,7 @@
 #include <sys/stat.h>
 
 #include "geom/mesh_io.h"
+#include "geom/shape_prepare.h"
 #include "geom/vts_io.h"
 #include "train/fsutil.h"
 #include "train/pairs_file.h"
@@ -236,9 +237,7 @@ int dataset_from_meshes(Dataset *ds, const Mesh *const *meshes, const char *cons
         Shape *s = &ds->shapes[i];
         snprintf(s->name, sizeof s->name, "%s", names[i]);
         snprintf(s->path, sizeof s->path, "%s", names[i]);
-        int rc = mesh_copy(&s->mesh, meshes[i]) ? dfm_error_set(err, "%s: out of memory", names[i])
-                                                  : mesh_normalize(&s->mesh, &s->norm, err);
-        if (rc) {
+        if (geom_shape_from_mesh(&s->mesh, &s->norm, meshes[i], names[i], err)) {
             dataset_free(ds, NULL);
             return -1;
         }
@@ -263,11 +262,7 @@ void dataset_free(Dataset *ds, const OpsProvider *ops) {
 }
 
 static int load_one(Shape *s, bool need_gt, DfmError *err) {
-    if (mesh_read(s->path, &s->mesh, err)) return -1;
-    if (mesh_normalize(&s->mesh, &s->norm, err)) {
-        mesh_free(&s->mesh);
-        return -1;
-    }
+    if (geom_shape_read(&s->mesh, &s->norm, s->path, err)) return -1;
     if (s->gt_path[0]) {
         if (vts_read(s->gt_path, s->mesh.nv, &s->gt, &s->n_gt, err)) {
             mesh_free(&s->mesh);

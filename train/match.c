@@ -35,7 +35,7 @@ static void verbose_times(const MatchArgs *a, const AxiomaticShape *src, const A
         fprintf(stderr,
                 "dfm match: %s (%d vertices) -> %s (%d vertices): precompute %.0f + %.0f ms (operators %s; %s), "
                 "fit %.1f ms, point map %.1f ms, zoomout %.1f ms, mwp %.1f ms (%d iterations), total %.0f ms\n",
-                a->src, src->nv, a->tgt, tgt->nv, src->ms_total, a->one_file ? 0 : tgt->ms_total,
+                a->src, src->ops.nv, a->tgt, tgt->ops.nv, src->ms_total, a->one_file ? 0 : tgt->ms_total,
                 ops[cs >= 0 && cs <= 4 ? cs : 0], shared ? "target = source, prepared once" : ops[ct >= 0 && ct <= 4 ? ct : 0],
                 tm->fit_ms, tm->p2p_ms, tm->zoomout_ms, mwp_ms, mwp_iters, dfm_now_ms() - t0);
 }
@@ -68,14 +68,14 @@ static int run_axiomatic(Matched *m, const MatchArgs *a, DfmError *err) {
         return 1;
     }
     const AxiomaticShape *src = &m->ax[0], *tgt = a->one_file ? &m->ax[0] : &m->ax[1];
-    if (a->n_samples >= src->nv)
+    if (a->n_samples >= src->ops.nv)
         fprintf(stderr, "dfm match: note: --samples %d is not fewer than the %d vertices of %s: ZoomOut runs on all "
-                        "vertices (as --samples 0)\n", a->n_samples, src->nv, a->src);
+                        "vertices (as --samples 0)\n", a->n_samples, src->ops.nv, a->src);
     m->src = &src->mesh;
     m->tgt = &tgt->mesh;
     m->kc = a->k1 > 0 ? a->k1 : a->mwp ? a->mwp_params.k : fp.k;
     m->k_eig = sp.k_eig;
-    m->map = malloc(sizeof(int) * (size_t)src->nv);
+    m->map = malloc(sizeof(int) * (size_t)src->ops.nv);
     m->c = malloc(sizeof(double) * (size_t)m->kc * (size_t)m->kc);
     if (!m->map || !m->c) return dfm_error_set(err, "out of memory"), 1;
     AxiomaticTimes tm;
@@ -85,7 +85,7 @@ static int run_axiomatic(Matched *m, const MatchArgs *a, DfmError *err) {
     if (a->mwp) {  // x = tgt, y = src, as fmap_axiomatic_match
         FmapBasis bx = fmap_axiomatic_basis(tgt), by = fmap_axiomatic_basis(src);
         MwpParams mp = a->mwp_params;
-        if (tgt->clusters.n == tgt->nv) mp.clusters_x = &tgt->clusters;
+        if (tgt->clusters.n == tgt->ops.nv) mp.clusters_x = &tgt->clusters;
         double t1 = dfm_now_ms();
         if (fmap_mwp_refine(NULL, m->map, m->map, &bx, &by, &mp, &mwp_iters, err)) return 1;
         mwp_ms = dfm_now_ms() - t1;

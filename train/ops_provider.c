@@ -5,34 +5,23 @@
 #include <string.h>
 
 #include "geom/op_cache.h"
-#include "train/fsutil.h"
+#include "geom/shape_prepare.h"
 
 static void cache_config(const OpsProviderCtx *ctx, OpCacheConfig *cc) {
     op_cache_default_config(cc);
     cc->dir = ctx->cache_dir[0] ? ctx->cache_dir : NULL;
     cc->enabled = ctx->use_cache;
-    cc->normalized = 1;  // dataset.c normalises every mesh before this
+    cc->normalized = 1;  // dataset.c normalises every mesh (geom_shape_read) before this
 }
 
 static int provider_get(void *vctx, const Shape *s, int k, Operators *out, DfmError *err) {
     const OpsProviderCtx *ctx = vctx;
     OpCacheConfig cc;
     cache_config(ctx, &cc);
-    memset(out, 0, sizeof *out);
     DfmError local = {0};
-    int rc = -1;
-    char path[4096];
-    // A cache hit: read without the lock.
-    if (ctx->use_cache && op_cache_path(&cc, &s->mesh, k, path, sizeof path, &local) == 0 && fs_is_file(path)) {
-        DfmError ignore = {0};
-        rc = op_cache_read_file(path, op_cache_key(&s->mesh, k, 1), s->mesh.nv, s->mesh.nf, k, out, &ignore);
-    }
-    if (rc) {
-        dfm_error_clear(&local);
-#pragma omp critical(dfm_arpack)
-        rc = op_cache_load_or_build(&cc, &s->mesh, k, out, NULL, &local);
-    }
-    if (rc) return dfm_error_set(err, "shape '%s' (%s): operators: %s", s->name, s->path, local.msg);
+    ShapeOpsOptions so = {.k = k, .cache = &cc, .parts = OPERATORS_ALL};
+    if (geom_shape_operators(out, NULL, &s->mesh, &so, &local))
+        return dfm_error_set(err, "shape '%s' (%s): operators: %s", s->name, s->path, local.msg);
     return 0;
 }
 

@@ -1,9 +1,10 @@
-// Where dfm train / eval get per-shape operators from (dataset.h's OpsProvider): the
-// on-disk op cache (geom/op_cache.h), keyed by the normalised mesh and K.
+// Where dfm train / eval get per-shape operators from (dataset.h's OpsProvider):
+// geom_shape_operators (geom/shape_prepare.h, the path the axiomatic match takes too) through
+// the on-disk op cache (geom/op_cache.h), keyed by the normalised mesh and K.
 //
-// Thread safety: ARPACK keeps its reverse-communication state in Fortran SAVE variables,
-// so two eigensolves must never run at once. Cache hits are read in parallel; a miss
-// (a build, with its eigensolve) runs inside one named critical section.
+// Thread safety (geom_shape_operators'): ARPACK keeps its reverse-communication state in
+// Fortran SAVE variables, so two eigensolves must never run at once. Cache hits are read in
+// parallel; a miss (a build, with its eigensolve) runs inside one named critical section.
 #ifndef DFM_TRAIN_OPS_PROVIDER_H
 #define DFM_TRAIN_OPS_PROVIDER_H
 

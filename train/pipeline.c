@@ -95,6 +95,9 @@ int pipeline_shape_prepare(ShapeData *sd, const Dataset *ds, int i, const DfmCon
         cache->input[i] = sd->input;  // the cache owns it from now on
         sd->input_owned = false;
     }
+    // ctx has the real-typed gradients now; nothing after this reads L, the frames or the
+    // double gradients (a borrowed Shape.ops stays as the dataset holds it).
+    if (!rc && sd->ops_owned) geom_operators_keep_spectrum(&sd->ops);
     if (rc) pipeline_shape_release(sd, prov);
     return rc;
 }

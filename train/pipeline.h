@@ -30,10 +30,24 @@ FmapLayerOptions pipeline_fmap_options(const DfmConfig *cfg);
 Tensor *pipeline_fmap_layer(Graph *g, const DfmConfig *cfg, Tensor *a, Tensor *b, const double *evals_x,
                             const double *evals_y);
 
+// A shape prepared for the network. What each array is, and why some values are held twice:
+//   ops          double, K = model.k_eig. Not a copy: a shallow view of the dataset's
+//                Shape.ops when it keeps them in memory (ops_owned false), else fetched from
+//                the provider for this use (ops_owned true; then only its spectrum is kept:
+//                mass, evals, evecs; L, frames and gradients are freed once ctx holds them).
+//                Read in double by everything after the network: the FM layer (evals), point
+//                maps, ZoomOut, C_gt and the losses (pipeline_basis, an FmapBasis view),
+//                HKS/WKS inputs, the orientation operators.
+//   ctx          real (float in training), DiffusionNet's own copies of mass, evals, evecs,
+//                diag(M) Φ and the gradients (nn/shape_ctx.h): the network computes in real,
+//                the maps after it in double, so the eigenvectors exist in both precisions.
+//   evecs_mass_k real (V, k): the first k = fmap.k columns of ctx.evecs_mass (the same
+//                values), packed contiguously because they are the constant (V, k) operand of
+//                the projection GEMM A = (diag(M) Φ_k)ᵀ F, and ctx.evecs_mass has rows of K.
 typedef struct ShapeData {
     int index;           // in the dataset
     const Shape *shape;
-    Operators ops;       // K = model.k_eig eigenpairs
+    Operators ops;       // K = model.k_eig eigenpairs (see above)
     bool ops_owned;      // fetched from the provider for this use (release it)
     ShapeCtx ctx;        // real-typed operators for DiffusionNet
     real *input;         // (V, c_in) input features before augmentation

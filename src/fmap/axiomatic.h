@@ -29,6 +29,7 @@
 #include "fmap/zoomout.h"
 #include "geom/mesh.h"
 #include "geom/op_cache.h"
+#include "geom/operators.h"
 
 typedef struct AxiomaticParams {
     int k;            // size of C (k ≤ the eigenpairs of both bases)
@@ -94,7 +95,8 @@ typedef struct AxiomaticShapeParams {
                      // ZoomOut builds its own per run)
     const OpCacheConfig *cache;  // NULL (or enabled = 0): L, M and the eigenpairs are built here;
                      // else taken from the operator cache (geom/op_cache.h) at K = k_eig, or built
-                     // there (with the frames and gradients) and stored. Same numbers either way.
+                     // there (with the frames and gradients) and stored. Same numbers either way:
+                     // both are geom_shape_operators (geom/shape_prepare.h), as dfm train's.
 } AxiomaticShapeParams;
 
 AxiomaticShapeParams fmap_axiomatic_shape_defaults(void);
@@ -106,8 +108,8 @@ typedef struct AxiomaticStageTime {
 
 // Each step of a shape's preparation (zero for steps not run).
 typedef struct AxiomaticShapeTimes {
-    AxiomaticStageTime read;       // mesh file read and validated
-    AxiomaticStageTime laplacian;  // normalisation, cotan Laplacian and lumped mass
+    AxiomaticStageTime read;       // mesh file read, validated and normalised (geom_shape_read)
+    AxiomaticStageTime laplacian;  // cotan Laplacian and lumped mass
     AxiomaticStageTime eigs;       // the K eigenpairs
     AxiomaticStageTime cache;      // with the operator cache instead of the two above: the load
                                    // (hit), or the build with frames and gradients and the write (miss)
@@ -116,25 +118,25 @@ typedef struct AxiomaticShapeTimes {
     AxiomaticStageTime clusters;   // warm-search clusters (nn_clusters ≥ 0)
 } AxiomaticShapeTimes;
 
-// One shape: its normalised mesh, spectrum and descriptors.
+// One shape: its normalised mesh, spectrum and descriptors. The mesh and its operators come
+// from geom/shape_prepare.h, the path dfm train's shapes take (the same bytes, the same cache
+// files); fmap_axiomatic_basis is the FmapBasis view of ops.
 typedef struct AxiomaticShape {
     Mesh mesh;          // read, validated, centred and scaled to unit area
-    int nv;             // V
-    int k;              // K eigenpairs stored
-    double *mass;       // (V) lumped mass
-    double *evals;      // (K) ascending
-    double *evecs;      // (V, K) row-major, M-orthonormal
+    Operators ops;      // the spectrum at K = k_eig (OPERATORS_SPECTRUM): ops.nv = V, ops.k = K,
+                        // mass (V), evals (K) ascending, evecs (V, K) row-major M-orthonormal;
+                        // L, frames and gradients not kept
     int p;              // descriptors kept
     double *descr;      // (V, p) WKS
-    AxiomaticOps ops;   // FM operators at k = ops_k (zeroed when ops_k = 0)
+    AxiomaticOps fm_ops;  // FM operators at k = ops_k (zeroed when ops_k = 0)
     FmapNNClusters clusters;  // of the vertices, for ZoomOut on this shape as target (zeroed if none)
     double ms_total;    // time to prepare (read + Laplacian + eigs + WKS [+ operators]), ms
     AxiomaticShapeTimes times;  // the same by step
     int cache_status;   // OpCacheStatus of the operators (OP_CACHE_DISABLED without a cache)
 } AxiomaticShape;
 
-// Reads path (OFF/OBJ/PLY), normalises, builds L and M, the first k_eig eigenpairs and the
-// WKS. Returns 0, or -1 with err naming the file and the failed step (s zeroed).
+// Reads path (OFF/OBJ/PLY) and normalises it (geom_shape_read), builds L and M and the first
+// k_eig eigenpairs (geom_shape_operators), then the WKS. Returns 0, or -1 with err naming the file and the failed step (s zeroed).
 int fmap_axiomatic_shape_load(AxiomaticShape *s, const char *path, const AxiomaticShapeParams *sp,
                               DfmError *err);
 // Same from a mesh already in memory (copied, then normalised).
@@ -150,7 +152,7 @@ int fmap_axiomatic_shape_copy(AxiomaticShape *dst, const AxiomaticShape *src, Df
 int fmap_axiomatic_shape_load_pair(AxiomaticShape *src, AxiomaticShape *tgt, const char *path_src,
                                    const char *path_tgt, const AxiomaticShapeParams *sp, int *shared,
                                    DfmError *err);
-// The spectral basis view of a shape.
+// The spectral basis view of a shape (of s->ops).
 FmapBasis fmap_axiomatic_basis(const AxiomaticShape *s);
 
 // Timings of one match, ms.

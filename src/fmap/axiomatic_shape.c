@@ -1,5 +1,5 @@
-// The axiomatic pipeline on shapes: per-shape precompute (mesh → unit area → cotan
-// Laplacian → eigenpairs → WKS) and the match src → tgt (FM fit → point map → ZoomOut).
+// The axiomatic pipeline on shapes: per-shape precompute (the normalised mesh and its spectrum,
+// geom/shape_prepare.h, then the WKS) and the match src → tgt (FM fit → point map → ZoomOut).
 #include <stdlib.h>
 #include <string.h>
 
@@ -7,12 +7,7 @@
 #include "fmap/axiomatic.h"
 #include "fmap/nn_cells.h"
 #include "geom/descriptors.h"
-#include "geom/eigen.h"
-#include "geom/laplacian.h"
-#include "geom/mesh_io.h"
-#include "geom/mesh_normalize.h"
-#include "geom/op_cache.h"
-#include "geom/operators.h"
+#include "geom/shape_prepare.h"
 
 AxiomaticShapeParams fmap_axiomatic_shape_defaults(void) {
     AxiomaticShapeParams p = {.k_eig = 120, .n_wks = GEOM_WKS_PYFM_ENERGIES, .wks_k = 50,
@@ -23,14 +18,15 @@ AxiomaticShapeParams fmap_axiomatic_shape_defaults(void) {
 void fmap_axiomatic_shape_free(AxiomaticShape *s) {
     if (!s) return;
     mesh_free(&s->mesh);
-    fmap_axiomatic_ops_free(&s->ops);
+    geom_operators_free(&s->ops);
+    fmap_axiomatic_ops_free(&s->fm_ops);
     fmap_nn_clusters_free(&s->clusters);
-    free(s->mass), free(s->evals), free(s->evecs), free(s->descr);
+    free(s->descr);
     memset(s, 0, sizeof *s);
 }
 
 FmapBasis fmap_axiomatic_basis(const AxiomaticShape *s) {
-    FmapBasis b = {s->nv, s->k, s->evecs, s->mass, s->evals};
+    FmapBasis b = {s->ops.nv, s->ops.k, s->ops.evecs, s->ops.mass, s->ops.evals};
     return b;
 }
 
@@ -45,62 +41,43 @@ static Clock clock_add(AxiomaticStageTime *t, Clock c) {
     return n;
 }
 
-// L, M and the first k eigenpairs of s->mesh (normalised) into s->mass/evals/evecs: built here,
-// or through the operator cache.
-static int spectrum(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char *name, DfmError *err) {
-    const int nv = s->nv, k = s->k;
-    Clock c = clock_now();
-    if (sp->cache && sp->cache->enabled) {
-        OpCacheConfig cc = *sp->cache;
-        cc.normalized = 1;  // prepare() normalised the mesh, as dfm precompute does
-        Operators ops;
-        OpCacheStatus st = OP_CACHE_DISABLED;
-        DfmError local = {0};
-        if (op_cache_load_or_build(&cc, &s->mesh, k, &ops, &st, &local))
-            return dfm_error_set(err, "%s: %s", name, local.msg);
-        // Keep what the match needs, free the rest (frames, gradients, L).
-        s->mass = ops.mass, s->evals = ops.evals, s->evecs = ops.evecs;
-        ops.mass = ops.evals = ops.evecs = NULL;
-        geom_operators_free(&ops);
-        s->cache_status = (int)st;
-        clock_add(&s->times.cache, c);
-        return 0;
-    }
-    s->mass = malloc(sizeof(double) * nv);
-    s->evals = malloc(sizeof(double) * k);
-    s->evecs = malloc(sizeof(double) * (size_t)nv * k);
-    if (!s->mass || !s->evals || !s->evecs)
-        return dfm_error_set(err, "%s: out of memory for the spectrum (V=%d, k=%d: %.0f MB)", name, nv, k,
-                             8.0 * nv * (k + 1) / 1e6);
-    SparseD L = {0};
-    int rc = geom_cotan_laplacian(&s->mesh, &L, s->mass, err);
-    c = clock_add(&s->times.laplacian, c);
-    if (rc == 0) rc = geom_eigs(&L, s->mass, k, 0.0, s->evals, s->evecs, err);
-    sparse_free(&L);
-    clock_add(&s->times.eigs, c);
-    return rc;
-}
-
-// Everything after the mesh is in s->mesh.
-static int prepare(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char *name, DfmError *err) {
-    const double t0 = dfm_now_ms();
-    Clock c = clock_now();
+static int check_params(const AxiomaticShapeParams *sp, const char *name, DfmError *err) {
     if (!sp || sp->k_eig < 2 || sp->wks_k < 2 || sp->wks_k > sp->k_eig || sp->n_wks < 1 || sp->descr_step < 1)
         return dfm_error_set(err, "%s: bad shape parameters (k_eig %d, wks_k %d, n_wks %d, descr_step %d)", name,
                              sp ? sp->k_eig : 0, sp ? sp->wks_k : 0, sp ? sp->n_wks : 0, sp ? sp->descr_step : 0);
-    if (mesh_normalize(&s->mesh, NULL, err)) return -1;
-    clock_add(&s->times.laplacian, c);
+    return 0;
+}
+
+// Everything after the normalised mesh is in s->mesh: the spectrum at K = k_eig
+// (geom_shape_operators: built, or through the operator cache), the WKS, the FM operators and
+// the clusters.
+static int prepare(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char *name, DfmError *err) {
+    const double t0 = dfm_now_ms();
     const int nv = s->mesh.nv, k = sp->k_eig;
     if (k >= nv)
         return dfm_error_set(err, "%s: %d eigenpairs requested but the mesh has only %d vertices (need k < V)", name,
                              k, nv);
-    s->nv = nv;
-    s->k = k;
     int ne = sp->n_wks, wk = sp->wks_k;
     double *phi_w = NULL;
     int rc = -1;
-    if (spectrum(s, sp, name, err)) goto done;
-    c = clock_now();
+    OpCacheConfig cc;
+    if (sp->cache) cc = *sp->cache, cc.normalized = 1;  // geom_shape_read normalised the mesh
+    ShapeOpsOptions so = {.k = k, .cache = sp->cache ? &cc : NULL, .parts = OPERATORS_SPECTRUM};
+    ShapeOpsInfo info;
+    DfmError local = {0};
+    if (geom_shape_operators(&s->ops, &info, &s->mesh, &so, &local)) {
+        dfm_error_set(err, "%s: %s", name, local.msg);
+        goto done;
+    }
+    s->cache_status = (int)info.status;
+    if (info.status == OP_CACHE_DISABLED) {
+        s->times.laplacian.wall_ms += info.build.ms_laplacian, s->times.laplacian.cpu_ms += info.build.cpu_ms_laplacian;
+        s->times.eigs.wall_ms += info.build.ms_eigs, s->times.eigs.cpu_ms += info.build.cpu_ms_eigs;
+    } else {
+        s->times.cache.wall_ms += info.cache_ms, s->times.cache.cpu_ms += info.cache_cpu_ms;
+    }
+    const double *evals = s->ops.evals, *evecs = s->ops.evecs;
+    Clock c = clock_now();
     s->p = (ne + sp->descr_step - 1) / sp->descr_step;
     s->descr = malloc(sizeof(double) * (size_t)nv * s->p);  // (V, p)
     phi_w = malloc(sizeof(double) * (size_t)nv * wk);       // (V, wks_k) contiguous
@@ -108,8 +85,8 @@ static int prepare(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char
         dfm_error_set(err, "%s: out of memory for the WKS (V=%d, %d energies)", name, nv, ne);
         goto done;
     }
-    for (int v = 0; v < nv; v++) memcpy(phi_w + (size_t)v * wk, s->evecs + (size_t)v * k, sizeof(double) * wk);
-    if (geom_wks_subsampled(s->descr, s->evals, phi_w, nv, wk, ne, sp->descr_step, err) < 0) goto done;
+    for (int v = 0; v < nv; v++) memcpy(phi_w + (size_t)v * wk, evecs + (size_t)v * k, sizeof(double) * wk);
+    if (geom_wks_subsampled(s->descr, evals, phi_w, nv, wk, ne, sp->descr_step, err) < 0) goto done;
     c = clock_add(&s->times.descr, c);
     if (sp->ops_k > 0) {
         if (sp->ops_k > k) {
@@ -117,14 +94,14 @@ static int prepare(AxiomaticShape *s, const AxiomaticShapeParams *sp, const char
             goto done;
         }
         FmapBasis b = fmap_axiomatic_basis(s);
-        if (fmap_axiomatic_ops_build(&s->ops, &b, s->descr, s->p, sp->ops_k, &s->mesh, err)) goto done;
+        if (fmap_axiomatic_ops_build(&s->fm_ops, &b, s->descr, s->p, sp->ops_k, &s->mesh, err)) goto done;
     }
     c = clock_add(&s->times.fm_ops, c);
     if (sp->nn_clusters >= 0) {
         int m = sp->nn_clusters > 0 ? sp->nn_clusters : nv / 20;
         if (m < 1) m = 1;
         if (m > nv) m = nv;
-        if (fmap_nn_clusters_build_chunked(&s->clusters, s->evecs, nv, k, k, nv / m, err)) goto done;
+        if (fmap_nn_clusters_build_chunked(&s->clusters, evecs, nv, k, k, nv / m, err)) goto done;
     }
     clock_add(&s->times.clusters, c);
     rc = 0;
@@ -134,12 +111,18 @@ done:
     return rc;
 }
 
+// The normalised mesh of path into *m, its time into *read.
+static int read_shape(Mesh *m, AxiomaticStageTime *read, const char *path, DfmError *err) {
+    Clock c = clock_now();
+    int rc = geom_shape_read(m, NULL, path, err);
+    clock_add(read, c);
+    return rc;
+}
+
 int fmap_axiomatic_shape_load(AxiomaticShape *s, const char *path, const AxiomaticShapeParams *sp,
                               DfmError *err) {
     memset(s, 0, sizeof *s);
-    Clock c = clock_now();
-    if (mesh_read(path, &s->mesh, err)) return -1;
-    clock_add(&s->times.read, c);
+    if (check_params(sp, path, err) || read_shape(&s->mesh, &s->times.read, path, err)) return -1;
     s->ms_total = s->times.read.wall_ms;
     if (prepare(s, sp, path, err)) {
         fmap_axiomatic_shape_free(s);
@@ -151,7 +134,7 @@ int fmap_axiomatic_shape_load(AxiomaticShape *s, const char *path, const Axiomat
 int fmap_axiomatic_shape_from_mesh(AxiomaticShape *s, const Mesh *m, const AxiomaticShapeParams *sp,
                                    DfmError *err) {
     memset(s, 0, sizeof *s);
-    if (mesh_copy(&s->mesh, m)) return dfm_error_set(err, "fmap_axiomatic_shape_from_mesh: out of memory");
+    if (check_params(sp, "<mesh>", err) || geom_shape_from_mesh(&s->mesh, NULL, m, "<mesh>", err)) return -1;
     if (prepare(s, sp, "<mesh>", err)) {
         fmap_axiomatic_shape_free(s);
         return -1;
@@ -168,23 +151,22 @@ static void *dup_bytes(const void *p, size_t n) {
 
 int fmap_axiomatic_shape_copy(AxiomaticShape *dst, const AxiomaticShape *src, DfmError *err) {
     memset(dst, 0, sizeof *dst);
-    const size_t nv = (size_t)src->nv, k = (size_t)src->k, p = (size_t)src->p;
+    const size_t nv = (size_t)src->ops.nv, p = (size_t)src->p;
+    DfmError ignore = {0};
     int oom = mesh_copy(&dst->mesh, &src->mesh) != 0;
-    dst->nv = src->nv, dst->k = src->k, dst->p = src->p;
+    oom = geom_operators_copy(&dst->ops, &src->ops, &ignore) || oom;
+    dst->p = src->p;
     dst->ms_total = src->ms_total, dst->times = src->times, dst->cache_status = src->cache_status;
-    dst->mass = dup_bytes(src->mass, sizeof(double) * nv);
-    dst->evals = dup_bytes(src->evals, sizeof(double) * k);
-    dst->evecs = dup_bytes(src->evecs, sizeof(double) * nv * k);
     dst->descr = dup_bytes(src->descr, sizeof(double) * nv * p);
-    oom = oom || !dst->mass || !dst->evals || !dst->evecs || !dst->descr;
-    const AxiomaticOps *o = &src->ops;
+    oom = oom || !dst->descr;
+    const AxiomaticOps *o = &src->fm_ops;
     if (o->k > 0) {
         const size_t ok = (size_t)o->k, op = (size_t)o->p;
-        dst->ops.k = o->k, dst->ops.p = o->p;
-        dst->ops.a = dup_bytes(o->a, sizeof(double) * ok * op);
-        dst->ops.mult = dup_bytes(o->mult, sizeof(double) * op * ok * ok);
-        dst->ops.orient = dup_bytes(o->orient, sizeof(double) * op * ok * ok);
-        oom = oom || !dst->ops.a || !dst->ops.mult || (o->orient && !dst->ops.orient);
+        dst->fm_ops.k = o->k, dst->fm_ops.p = o->p;
+        dst->fm_ops.a = dup_bytes(o->a, sizeof(double) * ok * op);
+        dst->fm_ops.mult = dup_bytes(o->mult, sizeof(double) * op * ok * ok);
+        dst->fm_ops.orient = dup_bytes(o->orient, sizeof(double) * op * ok * ok);
+        oom = oom || !dst->fm_ops.a || !dst->fm_ops.mult || (o->orient && !dst->fm_ops.orient);
     }
     const FmapNNClusters *c = &src->clusters;
     if (c->n > 0) {
@@ -196,7 +178,7 @@ int fmap_axiomatic_shape_copy(AxiomaticShape *dst, const AxiomaticShape *src, Df
     }
     if (oom) {
         fmap_axiomatic_shape_free(dst);
-        return dfm_error_set(err, "fmap_axiomatic_shape_copy: out of memory (V=%d, K=%d)", src->nv, src->k);
+        return dfm_error_set(err, "fmap_axiomatic_shape_copy: out of memory (V=%d, K=%d)", src->ops.nv, src->ops.k);
     }
     return 0;
 }
@@ -213,26 +195,16 @@ int fmap_axiomatic_shape_load_pair(AxiomaticShape *src, AxiomaticShape *tgt, con
     memset(tgt, 0, sizeof *tgt);
     if (shared) *shared = 0;
     if (fmap_axiomatic_shape_load(src, path_src, sp, err)) return -1;
-    // The target's mesh first: when it is the source's (same file, or the same bytes under
-    // another name), its preparation is the source's and is copied, not repeated.
+    // The target's normalised mesh first: when it is the source's (same file, or the same
+    // bytes under another name), its preparation is the source's and is copied, not repeated.
     Mesh m = {0};
     AxiomaticStageTime read = {0, 0};
-    Clock c = clock_now();
-    if (mesh_read(path_tgt, &m, err)) {
+    if (read_shape(&m, &read, path_tgt, err)) {
         fmap_axiomatic_shape_free(src);
         return -1;
     }
-    clock_add(&read, c);
-    // src->mesh is normalised; compare with a normalised copy of the target.
-    Mesh mn = {0};
-    int same = 0;
-    if (mesh_copy(&mn, &m) == 0) {
-        DfmError ignore = {0};
-        same = mesh_normalize(&mn, NULL, &ignore) == 0 && same_mesh(&mn, &src->mesh);
-    }
-    mesh_free(&mn);
     int rc;
-    if (same) {
+    if (same_mesh(&m, &src->mesh)) {
         mesh_free(&m);
         rc = fmap_axiomatic_shape_copy(tgt, src, err);
         if (rc == 0) {
@@ -251,7 +223,6 @@ int fmap_axiomatic_shape_load_pair(AxiomaticShape *src, AxiomaticShape *tgt, con
     if (rc) fmap_axiomatic_shape_free(src);
     return rc;
 }
-
 int fmap_axiomatic_match(int *p2p_st, int *p2p_st_fm, const AxiomaticShape *src, const AxiomaticShape *tgt,
                          const AxiomaticParams *fp, const ZoomOutParams *zo, AxiomaticTimes *times,
                          DfmError *err) {
@@ -269,28 +240,28 @@ int fmap_axiomatic_match(int *p2p_st, int *p2p_st_fm, const AxiomaticShape *src,
     if (!c) return dfm_error_set(err, "fmap_axiomatic_match: out of memory");
     Clock c0 = clock_now();
     int rc;
-    if (tgt->ops.k == k && src->ops.k == k && tgt->ops.orient && src->ops.orient)
-        rc = fmap_axiomatic_fit_ops(c, &bx, &by, &tgt->ops, &src->ops, fp, err);
+    if (tgt->fm_ops.k == k && src->fm_ops.k == k && tgt->fm_ops.orient && src->fm_ops.orient)
+        rc = fmap_axiomatic_fit_ops(c, &bx, &by, &tgt->fm_ops, &src->fm_ops, fp, err);
     else
         rc = fmap_axiomatic_fit(c, &bx, &by, tgt->descr, src->descr, src->p, &tgt->mesh, &src->mesh, fp, err);
     Clock c1 = clock_now();
     tm.fit_ms = c1.wall - c0.wall, tm.fit_cpu_ms = c1.cpu - c0.cpu;
     // The point map of the fitted C is also ZoomOut's first map (fmap_zoomout_continue).
-    int *p2p_fm = p2p_st_fm ? p2p_st_fm : zo ? malloc(sizeof(int) * (size_t)src->nv) : p2p_st;  // (V_src)
+    int *p2p_fm = p2p_st_fm ? p2p_st_fm : zo ? malloc(sizeof(int) * (size_t)src->ops.nv) : p2p_st;  // (V_src)
     if (rc == 0 && !p2p_fm) rc = dfm_error_set(err, "fmap_axiomatic_match: out of memory");
     if (rc == 0) {
         c0 = clock_now();
         rc = fmap_pointmap_from_C(p2p_fm, c, k, k, &bx, &by, err);
         c1 = clock_now();
         tm.p2p_ms = c1.wall - c0.wall, tm.p2p_cpu_ms = c1.cpu - c0.cpu;
-        if (rc == 0 && !zo && p2p_fm != p2p_st) memcpy(p2p_st, p2p_fm, sizeof(int) * (size_t)src->nv);
+        if (rc == 0 && !zo && p2p_fm != p2p_st) memcpy(p2p_st, p2p_fm, sizeof(int) * (size_t)src->ops.nv);
     }
     if (rc == 0 && zo) {
         c0 = clock_now();
         FmapBasis bz = by;
         if (fp->zoomout_lstsq) bz.mass = NULL;
         ZoomOutParams z = *zo;
-        if (!z.brute_force && !z.clusters_x && tgt->clusters.n == tgt->nv &&
+        if (!z.brute_force && !z.clusters_x && tgt->clusters.n == tgt->ops.nv &&
             (z.n_clusters == 0 || z.n_clusters == tgt->clusters.m))
             z.clusters_x = &tgt->clusters;
         rc = fmap_zoomout_continue(NULL, p2p_st, c, p2p_fm, &bx, &bz, &z, err);

@@ -60,23 +60,23 @@ static void project(double *a, const AxiomaticShape *s, const double *f, int p, 
     // normalised columns, then Φᵀ M f
     for (int c = 0; c < p; c++) {
         double n = 0;
-        for (int v = 0; v < s->nv; v++) n += s->mass[v] * f[v * p + c] * f[v * p + c];
+        for (int v = 0; v < s->ops.nv; v++) n += s->ops.mass[v] * f[v * p + c] * f[v * p + c];
         n = sqrt(n);
         for (int i = 0; i < k; i++) {
             double acc = 0;
-            for (int v = 0; v < s->nv; v++) acc += s->evecs[v * s->k + i] * s->mass[v] * f[v * p + c] / n;
+            for (int v = 0; v < s->ops.nv; v++) acc += s->ops.evecs[v * s->ops.k + i] * s->ops.mass[v] * f[v * p + c] / n;
             a[i * p + c] = acc;
         }
     }
 }
 static void mult_op(double *x, const AxiomaticShape *s, const double *f, int p, int c, int k) {
     double n = 0;
-    for (int v = 0; v < s->nv; v++) n += s->mass[v] * f[v * p + c] * f[v * p + c];
+    for (int v = 0; v < s->ops.nv; v++) n += s->ops.mass[v] * f[v * p + c] * f[v * p + c];
     n = sqrt(n);
     for (int i = 0; i < k; i++)
         for (int j = 0; j < k; j++) {
             double acc = 0;
-            for (int v = 0; v < s->nv; v++) acc += s->evecs[v * s->k + i] * s->mass[v] * f[v * p + c] / n * s->evecs[v * s->k + j];
+            for (int v = 0; v < s->ops.nv; v++) acc += s->ops.evecs[v * s->ops.k + i] * s->ops.mass[v] * f[v * p + c] / n * s->ops.evecs[v * s->ops.k + j];
             x[i * k + j] = acc;
         }
 }
@@ -143,7 +143,7 @@ static void check_minimiser(Fixture *fx, AxiomaticParams prm) {
     double ds = 0;
     for (int i = 0; i < k; i++)
         for (int j = 0; j < k; j++) {
-            double d = fx->sy.evals[i] - fx->sx.evals[j];
+            double d = fx->sy.ops.evals[i] - fx->sx.ops.evals[j];
             e.d[i * k + j] = d * d, ds += d * d;
         }
     for (int i = 0; i < k * k; i++) e.d[i] *= prm.w_lap / ds;
@@ -156,15 +156,15 @@ static void check_minimiser(Fixture *fx, AxiomaticParams prm) {
     if (prm.w_orient > 0) {
         double *ox = malloc(sizeof(double) * p * k * k), *oy = malloc(sizeof(double) * p * k * k);
         // of the descriptors scaled to unit L2 norm, as the fit does
-        double *nx = malloc(sizeof(double) * fx->sx.nv * p), *ny = malloc(sizeof(double) * fx->sy.nv * p);
+        double *nx = malloc(sizeof(double) * fx->sx.ops.nv * p), *ny = malloc(sizeof(double) * fx->sy.ops.nv * p);
         const AxiomaticShape *sh[2] = {&fx->sx, &fx->sy};
         const double *src[2] = {fx->fx, fx->fy};
         double *dst[2] = {nx, ny};
         for (int s = 0; s < 2; s++)
             for (int c = 0; c < p; c++) {
                 double n = 0;
-                for (int v = 0; v < sh[s]->nv; v++) n += sh[s]->mass[v] * src[s][v * p + c] * src[s][v * p + c];
-                for (int v = 0; v < sh[s]->nv; v++) dst[s][v * p + c] = src[s][v * p + c] / sqrt(n);
+                for (int v = 0; v < sh[s]->ops.nv; v++) n += sh[s]->ops.mass[v] * src[s][v * p + c] * src[s][v * p + c];
+                for (int v = 0; v < sh[s]->ops.nv; v++) dst[s][v * p + c] = src[s][v * p + c] / sqrt(n);
             }
         assert_int_equal(fmap_orientation_operators(ox, &bx, &fx->sx.mesh, nx, p, k, &err), 0);
         assert_int_equal(fmap_orientation_operators(oy, &by, &fx->sy.mesh, ny, p, k, &err), 0);
@@ -302,7 +302,7 @@ static void test_bad_input(void **state) {
     assert_non_null(strstr(err.msg, "meshes"));
     dfm_error_clear(&err);
     prm.w_orient = 0;
-    for (int v = 0; v < fx.sx.nv; v++) fx.fx[v * fx.p + 2] = 0.0;  // a zero descriptor
+    for (int v = 0; v < fx.sx.ops.nv; v++) fx.fx[v * fx.p + 2] = 0.0;  // a zero descriptor
     assert_int_equal(fmap_axiomatic_fit(c, &bx, &by, fx.fx, fx.fy, fx.p, NULL, NULL, &prm, &err), -1);
     assert_non_null(strstr(err.msg, "descriptor 2"));
     dfm_error_clear(&err);

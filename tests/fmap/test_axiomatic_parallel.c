@@ -30,14 +30,14 @@ static void test_parallel_pairs_equal_serial(void **state) {
     const char *names[NS] = {"FAUST_r/off/tr_reg_080.off", "FAUST_r/off/tr_reg_081.off", "FAUST_r/off/tr_reg_086.off"};
     for (int i = 0; i < NS; i++)
         assert_int_equal(fmap_axiomatic_shape_load(&s[i], test_path(p, sizeof p, g_data, names[i]), &sp, &err), 0);
-    assert_int_equal(s[0].clusters.n, s[0].nv);  // built per shape by default
+    assert_int_equal(s[0].clusters.n, s[0].ops.nv);  // built per shape by default
     const int pairs[NP][2] = {{0, 2}, {1, 2}, {0, 1}};
     AxiomaticParams fp = fmap_axiomatic_defaults();
     fp.k = k0;
     ZoomOutParams zo = {.k_init = k0, .k_final = k1, .step = 5};
     int *ser[NP], *par[NP], *brute[NP];
     for (int q = 0; q < NP; q++) {
-        const int nv = s[pairs[q][0]].nv;
+        const int nv = s[pairs[q][0]].ops.nv;
         ser[q] = malloc(sizeof(int) * nv), par[q] = malloc(sizeof(int) * nv), brute[q] = malloc(sizeof(int) * nv);
         assert_int_equal(fmap_axiomatic_match(ser[q], NULL, &s[pairs[q][0]], &s[pairs[q][1]], &fp, &zo, NULL, &err), 0);
     }
@@ -51,7 +51,7 @@ static void test_parallel_pairs_equal_serial(void **state) {
     ZoomOutParams zb = zo;
     zb.brute_force = 1;
     for (int q = 0; q < NP; q++) {
-        const int nv = s[pairs[q][0]].nv;
+        const int nv = s[pairs[q][0]].ops.nv;
         assert_memory_equal(par[q], ser[q], sizeof(int) * nv);
         assert_int_equal(fmap_axiomatic_match(brute[q], NULL, &s[pairs[q][0]], &s[pairs[q][1]], &fp, &zb, NULL, &err), 0);
         assert_memory_equal(brute[q], ser[q], sizeof(int) * nv);

@@ -64,17 +64,17 @@ static void test_permuted_copy(void **state) {
         for (int j = 0; j < k; j++) dev = fmax(dev, fabs(fabs(c[i * k + j]) - (i == j)));
     fprintf(stderr, "permuted copy: max | |C_ij| - I_ij | = %.2e (k = %d)\n", dev, k);
     assert_true(dev < 1e-4);
-    int *p2p = malloc(sizeof(int) * sy.nv);
+    int *p2p = malloc(sizeof(int) * sy.ops.nv);
     assert_int_equal(fmap_pointmap_from_C(p2p, c, k, k, &bx, &by, &err), 0);
     int wrong = 0;
-    for (int v = 0; v < sy.nv; v++) wrong += p2p[v] != perm[v];
+    for (int v = 0; v < sy.ops.nv; v++) wrong += p2p[v] != perm[v];
     assert_int_equal(wrong, 0);
     // Round trip point map → C → point map, also by least squares (no mass).
     FmapBasis by_ls = by;
     by_ls.mass = NULL;
     assert_int_equal(fmap_C_from_pointmap(c, p2p, k, k, &bx, &by_ls, &err), 0);
     assert_int_equal(fmap_pointmap_from_C(p2p, c, k, k, &bx, &by_ls, &err), 0);
-    for (int v = 0; v < sy.nv; v++) wrong += p2p[v] != perm[v];
+    for (int v = 0; v < sy.ops.nv; v++) wrong += p2p[v] != perm[v];
     assert_int_equal(wrong, 0);
     free(c), free(p2p), free(perm);
     fmap_axiomatic_shape_free(&sx), fmap_axiomatic_shape_free(&sy);
@@ -93,11 +93,11 @@ static void test_gt_round_trip(void **state) {
     assert_int_equal(fmap_axiomatic_shape_load(&sy, test_path(p, sizeof p, g_data, "FAUST_r/off/tr_reg_080.off"), &sp, &err), 0);
     assert_int_equal(fmap_axiomatic_shape_load(&sx, test_path(p, sizeof p, g_data, "FAUST_r/off/tr_reg_081.off"), &sp, &err), 0);
     int *gy, *gx, ny, nx;
-    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_080.vts"), sy.nv, &gy, &ny, &err), 0);
-    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_081.vts"), sx.nv, &gx, &nx, &err), 0);
+    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_080.vts"), sy.ops.nv, &gy, &ny, &err), 0);
+    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_081.vts"), sx.ops.nv, &gx, &nx, &err), 0);
     assert_int_equal(nx, ny);
-    int *gt = malloc(sizeof(int) * sy.nv), *p2p = malloc(sizeof(int) * sy.nv);
-    assert_int_equal(fmap_gt_pointmap(gt, sy.nv, gy, gx, ny, sx.nv, &err), 0);
+    int *gt = malloc(sizeof(int) * sy.ops.nv), *p2p = malloc(sizeof(int) * sy.ops.nv);
+    assert_int_equal(fmap_gt_pointmap(gt, sy.ops.nv, gy, gx, ny, sx.ops.nv, &err), 0);
     FmapBasis bx = fmap_axiomatic_basis(&sx), by = fmap_axiomatic_basis(&sy);
     const int k = sp.k_eig;
     double *c = malloc(sizeof(double) * k * k);
@@ -106,8 +106,8 @@ static void test_gt_round_trip(void **state) {
     FmapGeoTable tab;
     assert_int_equal(fmap_geo_table_build(&tab, &sx.mesh, gx, nx, &err), 0);
     double e_gt, e_rt;
-    assert_int_equal(fmap_eval_pair(NULL, &e_gt, gt, sy.nv, gy, gx, ny, &tab, &err), 0);
-    assert_int_equal(fmap_eval_pair(NULL, &e_rt, p2p, sy.nv, gy, gx, ny, &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_gt, gt, sy.ops.nv, gy, gx, ny, &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_rt, p2p, sy.ops.nv, gy, gx, ny, &tab, &err), 0);
     fprintf(stderr, "080 -> 081: ground-truth map %.3f, through C_gt (k = %d) %.3f (x100)\n", e_gt, k, e_rt);
     assert_true(e_rt > e_gt);
     assert_true(e_rt < 4.0);

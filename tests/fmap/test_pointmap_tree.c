@@ -257,24 +257,24 @@ static void test_real_first_map(void **state) {
     FmapBasis bx = fmap_axiomatic_basis(&sx), by = fmap_axiomatic_basis(&sy);
     AxiomaticParams fp = fmap_axiomatic_defaults();
     fp.k = k;
-    double *c = malloc(sizeof(double) * k * k), *emb = malloc(sizeof(double) * sx.nv * k);
+    double *c = malloc(sizeof(double) * k * k), *emb = malloc(sizeof(double) * sx.ops.nv * k);
     assert_int_equal(fmap_axiomatic_fit(c, &bx, &by, sx.descr, sy.descr, sx.p, &sx.mesh, &sy.mesh, &fp, &err), 0);
-    for (int v = 0; v < sx.nv; v++)  // Φ_x Cᵀ (any rounding: both searches get the same rows)
+    for (int v = 0; v < sx.ops.nv; v++)  // Φ_x Cᵀ (any rounding: both searches get the same rows)
         for (int a = 0; a < k; a++) {
             double s = 0;
-            for (int b = 0; b < k; b++) s += sx.evecs[(size_t)v * sx.k + b] * c[a * k + b];
+            for (int b = 0; b < k; b++) s += sx.ops.evecs[(size_t)v * sx.ops.k + b] * c[a * k + b];
             emb[(size_t)v * k + a] = s;
         }
-    int *ref = malloc(sizeof(int) * sy.nv), *nn = malloc(sizeof(int) * sy.nv);
-    assert_int_equal(fmap_nn_search(ref, NULL, sy.evecs, sy.nv, sy.k, emb, sx.nv, k, k, &err), 0);
+    int *ref = malloc(sizeof(int) * sy.ops.nv), *nn = malloc(sizeof(int) * sy.ops.nv);
+    assert_int_equal(fmap_nn_search(ref, NULL, sy.ops.evecs, sy.ops.nv, sy.ops.k, emb, sx.ops.nv, k, k, &err), 0);
     const int max_threads = omp_get_max_threads();
     for (int threads = 1; threads <= 2; threads++) {
         omp_set_num_threads(threads);
         FmapNNTreeStats st;
-        memset(nn, 0xff, sizeof(int) * sy.nv);
-        assert_int_equal(fmap_nn_search_tree(nn, NULL, sy.evecs, sy.nv, sy.k, emb, sx.nv, k, k, NULL, &st, &err), 0);
-        assert_memory_equal(nn, ref, sizeof(int) * sy.nv);
-        assert_true(st.rows < (long long)sy.nv * 100);
+        memset(nn, 0xff, sizeof(int) * sy.ops.nv);
+        assert_int_equal(fmap_nn_search_tree(nn, NULL, sy.ops.evecs, sy.ops.nv, sy.ops.k, emb, sx.ops.nv, k, k, NULL, &st, &err), 0);
+        assert_memory_equal(nn, ref, sizeof(int) * sy.ops.nv);
+        assert_true(st.rows < (long long)sy.ops.nv * 100);
     }
     omp_set_num_threads(max_threads);
     free(c), free(emb), free(ref), free(nn);

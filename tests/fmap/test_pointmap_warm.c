@@ -151,7 +151,7 @@ static void test_zoomout_warm_equals_brute(void **state) {
     fp.k = k0;
     double *c0 = malloc(sizeof(double) * k0 * k0);
     assert_int_equal(fmap_axiomatic_fit(c0, &bx, &by, sx.descr, sy.descr, sx.p, &sx.mesh, &sy.mesh, &fp, &err), 0);
-    const int nv = sy.nv;
+    const int nv = sy.ops.nv;
     int *p_brute = malloc(sizeof(int) * nv), *p_warm = malloc(sizeof(int) * nv), *p_fm = malloc(sizeof(int) * nv);
     double *c_brute = malloc(sizeof(double) * kf * kf), *c_warm = malloc(sizeof(double) * kf * kf);
     ZoomOutParams zo = {.k_init = k0, .k_final = kf, .step = 5, .brute_force = 1};
@@ -177,7 +177,7 @@ static void test_zoomout_warm_equals_brute(void **state) {
     // built once on the whole stored basis.
     assert_int_equal(fmap_pointmap_from_C(p_fm, c0, k0, k0, &bx, &by, &err), 0);
     FmapNNClusters cl;
-    assert_int_equal(fmap_nn_clusters_build(&cl, sx.evecs, sx.nv, sx.k, sx.k, sx.nv / 20, &err), 0);
+    assert_int_equal(fmap_nn_clusters_build(&cl, sx.ops.evecs, sx.ops.nv, sx.ops.k, sx.ops.k, sx.ops.nv / 20, &err), 0);
     zo.clusters_x = &cl;
     memset(p_warm, 0, sizeof(int) * nv);
     assert_int_equal(fmap_zoomout_continue(c_warm, p_warm, c0, p_fm, &bx, &by, &zo, &err), 0);

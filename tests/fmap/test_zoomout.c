@@ -91,10 +91,10 @@ static void test_improves_perturbed_map(void **state) {
     assert_int_equal(fmap_axiomatic_shape_load(&sy, test_path(p, sizeof p, g_data, "FAUST_r/off/tr_reg_082.off"), &sp, &err), 0);
     assert_int_equal(fmap_axiomatic_shape_load(&sx, test_path(p, sizeof p, g_data, "FAUST_r/off/tr_reg_083.off"), &sp, &err), 0);
     int *gy, *gx, ny, nx;
-    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_082.vts"), sy.nv, &gy, &ny, &err), 0);
-    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_083.vts"), sx.nv, &gx, &nx, &err), 0);
-    int *gt = malloc(sizeof(int) * sy.nv), *p2p0 = malloc(sizeof(int) * sy.nv), *p2p1 = malloc(sizeof(int) * sy.nv);
-    assert_int_equal(fmap_gt_pointmap(gt, sy.nv, gy, gx, ny, sx.nv, &err), 0);
+    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_082.vts"), sy.ops.nv, &gy, &ny, &err), 0);
+    assert_int_equal(vts_read(test_path(p, sizeof p, g_data, "FAUST_r/corres/tr_reg_083.vts"), sx.ops.nv, &gx, &nx, &err), 0);
+    int *gt = malloc(sizeof(int) * sy.ops.nv), *p2p0 = malloc(sizeof(int) * sy.ops.nv), *p2p1 = malloc(sizeof(int) * sy.ops.nv);
+    assert_int_equal(fmap_gt_pointmap(gt, sy.ops.nv, gy, gx, ny, sx.ops.nv, &err), 0);
     FmapBasis bx = fmap_axiomatic_basis(&sx), by = fmap_axiomatic_basis(&sy);
     const int k0 = 20;
     double c0[20 * 20];
@@ -108,8 +108,8 @@ static void test_improves_perturbed_map(void **state) {
     FmapGeoTable tab;
     assert_int_equal(fmap_geo_table_build(&tab, &sx.mesh, gx, nx, &err), 0);
     double e0, e1;
-    assert_int_equal(fmap_eval_pair(NULL, &e0, p2p0, sy.nv, gy, gx, ny, &tab, &err), 0);
-    assert_int_equal(fmap_eval_pair(NULL, &e1, p2p1, sy.nv, gy, gx, ny, &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e0, p2p0, sy.ops.nv, gy, gx, ny, &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e1, p2p1, sy.ops.nv, gy, gx, ny, &tab, &err), 0);
     fprintf(stderr, "082 -> 083: perturbed k=%d map %.3f -> after ZoomOut to %d: %.3f (x100)\n", k0, e0, zo.k_final, e1);
     assert_true(e1 < 0.7 * e0);
     assert_true(e1 < 4.0);
