@@ -10,9 +10,10 @@
 // Without split lists every mesh found is in both splits (sorted by name). Validation shapes
 // are carved out of the training list (dataset_split_validation).
 //
-// Shapes are read (validated, then centred and scaled to unit area, docs/conventions.md) in
-// parallel. Operators are not kept by default: they come from a provider (normally the
-// on-disk op cache), precomputed once in parallel with a progress bar and fetched per
+// Shapes are read (validated, then centred and scaled to unit area, docs/conventions.md; by
+// geom_shape_read, geom/shape_prepare.h, as every command reads its meshes) in parallel.
+// Operators are not kept by default: they come from a provider (train/ops_provider.h:
+// geom_shape_operators through the on-disk op cache), precomputed once in parallel with a progress bar and fetched per
 // step, so memory does not grow with the dataset (80 FAUST_r shapes' operators are about
 // 0.5 GB); small datasets can keep them in memory.
 //
@@ -57,7 +58,7 @@ typedef struct Shape {
     char sym_path[4096];        // "" when there is no symmetric ground truth file
     int *sym;                   // (n_sym) 0-based vertex ids, or NULL
     int n_sym;
-    Operators ops;              // valid when has_ops (kept in memory)
+    Operators ops;              // valid when has_ops (kept in memory; a ShapeData views it)
     bool has_ops;
 } Shape;
 

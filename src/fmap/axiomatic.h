@@ -136,7 +136,8 @@ typedef struct AxiomaticShape {
 } AxiomaticShape;
 
 // Reads path (OFF/OBJ/PLY) and normalises it (geom_shape_read), builds L and M and the first
-// k_eig eigenpairs (geom_shape_operators), then the WKS. Returns 0, or -1 with err naming the file and the failed step (s zeroed).
+// k_eig eigenpairs (geom_shape_operators), then the WKS. Returns 0, or -1 with err naming the
+// file and the failed step (s zeroed).
 int fmap_axiomatic_shape_load(AxiomaticShape *s, const char *path, const AxiomaticShapeParams *sp,
                               DfmError *err);
 // Same from a mesh already in memory (copied, then normalised).
