@@ -1,13 +1,18 @@
 // bench/run large_mesh [--nu 50,64,71,100,128,141] [--zoomout K0:K1] [--step S] [--threads T]
-//                      [--dir DIR] [--keep]
+//                      [--dir DIR] [--keep] [--write-only]
 //
 // The axiomatic match (`dfm match SRC TGT --zoomout K0:K1`, the same library calls) on
 // generated meshes of growing size: per size, two shapes of the demo creature
 // (train/demo_data.h) sampled independently at geodesic-sphere frequency nu (V = 10·nu² + 2:
 // 25,002 / 40,962 / 50,412 / 100,002 / 163,842 / 198,812 vertices for the defaults), each with
 // its own remeshing (rotated and jittered sampling, shuffled vertices) and its own pose (limbs
-// bent, twist, stretch: a near-isometric deformation), written as OFF files (DIR/nu<NU>_a.off,
-// _b.off; removed after the size unless --keep, e.g. to time `dfm match` on them) and read back.
+// bent, twist, stretch: a near-isometric deformation), written as OFF files (DIR/off/nu<NU>_a.off,
+// _b.off) and read back. With --keep they stay, with their ground truth (DIR/corres/nu<NU>_a.vts,
+// _b.vts: line i names the vertex nearest to template point i of 1,000, as the demo dataset) and
+// a pairs file DIR/nu<NU>.pairs ("nu<NU>_a nu<NU>_b"), so DIR is a dataset: `dfm match` and
+// `dfm precompute` take the OFF files, `dfm eval CKPT --data DIR --pairs DIR/nu<NU>.pairs` scores
+// a model on the pair. Without --keep they are removed after the size. --write-only: write and
+// keep the files and stop (no match; sizes up to nu = 320, 1,024,002 vertices).
 // Each size runs in a child process (its peak resident memory is the child's maxrss).
 // Stages (both shapes summed where per shape): read, Laplacian (normalise + cotan L + mass),
 // eigenbasis (K = K1 eigenpairs), descriptors (WKS, and the warm-search clusters of
@@ -65,7 +70,16 @@ static double euclid_error(const int *map, const int *gs, const int *gt, int n, 
     return 100.0 * s / n;
 }
 
-static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char *dir, bool keep) {
+// DIR/corres/nu<NU>_<a|b>.vts: the 1-based vertex of each template point (train/dataset.h).
+static int write_ground_truth(const char *dir, int nu, int s, const int *gt, DfmError *err) {
+    char path[4200], vts[N_GT * 12];
+    size_t len = 0;
+    for (int i = 0; i < N_GT; i++) len += (size_t)snprintf(vts + len, sizeof vts - len, "%d\n", gt[i] + 1);
+    snprintf(path, sizeof path, "%s/corres/nu%d_%c.vts", dir, nu, s ? 'b' : 'a');
+    return fs_write_atomic(path, vts, len, err);
+}
+
+static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char *dir, bool keep, bool write_only) {
     memset(r, 0, sizeof *r);
     DfmError err = {0};
     DemoDataOptions opt = demo_data_default_options();
@@ -75,12 +89,28 @@ static void run_size(SizeResult *r, int nu, int k0, int k1, int step, const char
     int gt[2][N_GT];
     for (int s = 0; s < 2; s++) {
         Mesh m;
-        snprintf(path[s], sizeof path[s], "%s/nu%d_%c.off", dir, nu, s ? 'b' : 'a');
-        if (demo_shape_generate(&opt, s, &m, gt[s], NULL, &err) || mesh_write_off(path[s], &m, &err)) {
+        snprintf(path[s], sizeof path[s], "%s/off/nu%d_%c.off", dir, nu, s ? 'b' : 'a');
+        if (demo_shape_generate(&opt, s, &m, gt[s], NULL, &err) || mesh_write_off(path[s], &m, &err) ||
+            (keep && write_ground_truth(dir, nu, s, gt[s], &err))) {
             snprintf(r->msg, sizeof r->msg, "%.250s", err.msg);
             return;
         }
+        if (s) r->nv_tgt = m.nv;
+        else r->nv_src = m.nv;
         mesh_free(&m);
+    }
+    if (keep) {
+        char pairs[4200], line[64];
+        snprintf(pairs, sizeof pairs, "%s/nu%d.pairs", dir, nu);
+        int len = snprintf(line, sizeof line, "nu%d_a nu%d_b\n", nu, nu);
+        if (fs_write_atomic(pairs, line, (size_t)len, &err)) {
+            snprintf(r->msg, sizeof r->msg, "%.250s", err.msg);
+            return;
+        }
+    }
+    if (write_only) {
+        r->ok = 1;
+        return;
     }
     AxiomaticParams fp = fmap_axiomatic_defaults();
     fp.k = k0;
@@ -141,7 +171,8 @@ static double slope(const double *v, const double *t, int n) {
 int main(int argc, char **argv) {
     int nus[MAX_SIZES] = {50, 64, 71, 100, 128, 141}, n_sizes = 6, k0 = 35, k1 = 50, step = 5, threads = 0;
     const char *dir = "build/large_mesh";
-    bool keep = false;  // keep the OFF files
+    bool keep = false;  // keep the OFF files, their ground truth and the pairs file
+    bool write_only = false;  // only write them (--keep), no match: data for `dfm match` / `dfm eval`
     for (int i = 1; i < argc; i++) {
         if (!strcmp(argv[i], "--nu") && i + 1 < argc) {
             n_sizes = 0;
@@ -162,9 +193,11 @@ int main(int argc, char **argv) {
             dir = argv[++i];
         } else if (!strcmp(argv[i], "--keep")) {
             keep = true;
+        } else if (!strcmp(argv[i], "--write-only")) {
+            keep = write_only = true;
         } else {
             fprintf(stderr, "usage: bench_large_mesh [--nu 50,64,...] [--zoomout K0:K1] [--step S] [--threads T] "
-                            "[--dir DIR] [--keep]\n");
+                            "[--dir DIR] [--keep] [--write-only]\n");
             return 2;
         }
     }
@@ -174,7 +207,10 @@ int main(int argc, char **argv) {
             return 2;
         }
     DfmError err = {0};
-    if (fs_mkdir_p(dir, &err)) {
+    char sub[2][4200];
+    snprintf(sub[0], sizeof sub[0], "%s/off", dir);
+    snprintf(sub[1], sizeof sub[1], "%s/corres", dir);
+    if (fs_mkdir_p(sub[0], &err) || (keep && fs_mkdir_p(sub[1], &err))) {
         fprintf(stderr, "bench large_mesh: %s\n", err.msg);
         return 1;
     }
@@ -193,7 +229,7 @@ int main(int argc, char **argv) {
         if (pid == 0) {  // the child does one size (OpenMP starts here, after the fork)
             close(fd[0]);
             SizeResult r;
-            run_size(&r, nus[i], k0, k1, step, dir, keep);
+            run_size(&r, nus[i], k0, k1, step, dir, keep, write_only);
             ssize_t w = write(fd[1], &r, sizeof r);
             _exit(w == (ssize_t)sizeof r ? 0 : 1);
         }
@@ -211,9 +247,18 @@ int main(int argc, char **argv) {
         }
         r->peak_mb = ru.ru_maxrss / 1024.0;
         vv[i] = 0.5 * (r->nv_src + r->nv_tgt);
+        if (write_only) {
+            printf("V=%d, %d: written %s/off/nu%d_a.off, _b.off, %s/corres/nu%d_a.vts, _b.vts, %s/nu%d.pairs\n",
+                   r->nv_src, r->nv_tgt, dir, nus[i], dir, nus[i], dir, nus[i]);
+            continue;
+        }
         printf("V=%d: total %.1f s wall, %.1f s CPU, peak %.0f MB, error x100 %.2f -> %.2f\n", r->nv_src,
                r->ms[ST_TOTAL] / 1e3, r->cpu[ST_TOTAL] / 1e3, r->peak_mb, r->err_fm, r->err_zo);
         fflush(stdout);
+    }
+    if (write_only) {
+        printf("bench large_mesh: written=%d (--write-only: no match)\n", n_sizes);
+        return 0;
     }
     for (int table = 0; table < 2; table++) {
         printf("\n%s, s (both shapes for read .. descriptors)\n%-13s", table ? "process CPU time" : "wall time", "stage");

@@ -85,8 +85,26 @@ Tensor *diffusion_net_forward(Graph *g, DiffusionNet *net, const ShapeCtx *ctx, 
     bool fused = net->cfg.fused;
     Tensor *h = fused ? linear_forward_fused(g, &net->first_lin, &x, 1, ACT_NONE, 0, NULL)
                       : linear_forward_ref(g, &net->first_lin, x);
-    for (int b = 0; b < net->cfg.n_blocks; b++)
-        h = diffusion_block_forward(g, &net->blocks[b], ctx, h, fused);
+    if (g->record) {
+        for (int b = 0; b < net->cfg.n_blocks; b++)
+            h = diffusion_block_forward(g, &net->blocks[b], ctx, h, fused);
+    } else if (h && net->cfg.n_blocks > 0) {
+        // Inference: no backward will read a block's intermediates, so each block runs above
+        // an arena mark, its output is copied into the other of two (V, width) buffers below
+        // the mark and everything above it is given back. Same kernels, same values.
+        Tensor *other = graph_tensor(g, h->rows, h->cols, "diffusion_net");
+        for (int b = 0; b < net->cfg.n_blocks && other; b++) {
+            ArenaMark mark = arena_mark(&g->arena);
+            Tensor *y = diffusion_block_forward(g, &net->blocks[b], ctx, h, fused);
+            if (!y) return NULL;
+            memcpy(other->data, y->data, sizeof(real) * tensor_numel(y));
+            arena_rewind(&g->arena, mark);
+            Tensor *t = h;
+            h = other;
+            other = t;
+        }
+        if (!other) return NULL;
+    }
     return fused ? linear_forward_fused(g, &net->last_lin, &h, 1, ACT_NONE, 0, NULL)
                  : linear_forward_ref(g, &net->last_lin, h);
 }

@@ -89,12 +89,12 @@ static inline rvec rv_fma(rvec a, rvec b, rvec c) {
 }
 
 // Row i of the forward sparse pass, channels [c0, c0 + nb): gathers x_d (V, C) and
-// Y = [Y_re, Y_im] (V, 2C) over row i of the merged pattern; writes row i of S (V, 4C)
-// and of the pre-tanh feature f (V, C).
+// Y = [Y_re, Y_im] (V, 2C) over row i of the merged pattern; writes s_row (4C: row i of S,
+// or a scratch row when nothing is recorded) and f_row (C: row i of the pre-tanh feature f).
 static inline void gf_row_block(const GradPair *P, const real *X, const real *Y, int C, int i, int c0,
-                                int nb, real *S, real *f) {
+                                int nb, real *s_row, real *f_row) {
     size_t C2 = 2 * (size_t)C;
-    real *si = S + (size_t)i * 4 * C + c0, *fi = f + (size_t)i * C + c0;
+    real *si = s_row + c0, *fi = f_row + c0;
     if (nb == GF_BLOCK) {
         rvec ax0 = rv_splat(0), ax1 = ax0, ay0 = ax0, ay1 = ax0, ar0 = ax0, ar1 = ax0, ai0 = ax0,
              ai1 = ax0;
@@ -146,19 +146,26 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
     if (!check(g, op, gf, ctx, xd)) return NULL;
     int V = ctx->nv, C = gf->channels, C2 = 2 * C;
     size_t vc = (size_t)V * C;
+    // S (V, 4C) is saved for the backward; when nothing is recorded (inference) no backward
+    // will read it, so each thread writes its rows into one scratch row of 4C instead (the
+    // feature f is the same: S is only written here).
+    bool keep_s = g->record;
+    int T = gemm_mt_threads((long)V * C2 * C, V, 64);
     Tensor *f = graph_tensor(g, V, C, op);                                    // (V, C)
     real *acat = arena_alloc(&g->arena, sizeof(real) * (size_t)C * C2);      // (C, 2C)
-    real *S = arena_alloc(&g->arena, sizeof(real) * vc * 4);                 // (V, 4C)
+    real *S = keep_s ? arena_alloc(&g->arena, sizeof(real) * vc * 4) : NULL; // (V, 4C)
     GradFeatAux *aux = arena_alloc(&g->arena, sizeof *aux);
-    if (!f || !acat || !S || !aux) return graph_fail(g, op, xd, NULL, "out of memory");
+    if (!f || !acat || (keep_s && !S) || !aux) return graph_fail(g, op, xd, NULL, "out of memory");
     for (int i = 0; i < C; i++) {
         memcpy(acat + (size_t)i * C2, gf->A_re->data + (size_t)i * C, sizeof(real) * C);
         memcpy(acat + (size_t)i * C2 + C, gf->A_im->data + (size_t)i * C, sizeof(real) * C);
     }
-    // Y = x_d [A_re, A_im] (V, 2C) is only needed here: scratch, given back at the end.
+    // Y = x_d [A_re, A_im] (V, 2C) is only needed here: scratch, given back at the end (as
+    // the scratch rows of S when it is not kept: (T, 4C)).
     ArenaMark mark = arena_mark(&g->arena);
     real *Y = arena_alloc(&g->arena, sizeof(real) * vc * 2);  // (V, 2C)
-    if (!Y) return graph_fail(g, op, xd, NULL, "out of memory");
+    if (!keep_s) S = arena_alloc(&g->arena, sizeof(real) * (size_t)T * 4 * C);
+    if (!Y || !S) return graph_fail(g, op, xd, NULL, "out of memory");
     const real *x = xd->data;
     const GradPair *P = &ctx->grad;
     real *fd = f->data;
@@ -167,7 +174,6 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
     // reads Y rows of any vertex). Vertex-major: each neighbour's rows of x_d and Y (C and
     // 2C contiguous) are read whole, which the hardware prefetcher follows; a
     // channel-block-major sweep (slices in L2) measured slower on FAUST_r's vertex order.
-    int T = gemm_mt_threads((long)V * C2 * C, V, 64);
 #pragma omp parallel num_threads(T)
     {
         int t = omp_get_thread_num(), nt = omp_get_num_threads();
@@ -176,8 +182,9 @@ Tensor *gradient_features_forward(Graph *g, const GradientFeatures *gf, const Sh
             real_gemm_1(0, 0, i1 - i0, C2, C, 1, x + (size_t)i0 * C, C, acat, C2, 0, Y + (size_t)i0 * C2, C2);
 #pragma omp barrier
         for (int i = i0; i < i1; i++) {
+            real *s_row = S + (keep_s ? (size_t)i : (size_t)t) * 4 * C;
             for (int c0 = 0; c0 < C; c0 += GF_BLOCK)
-                gf_row_block(P, x, Y, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, S, fd);
+                gf_row_block(P, x, Y, C, i, c0, C - c0 < GF_BLOCK ? C - c0 : GF_BLOCK, s_row, fd + (size_t)i * C);
             real_tanh_inplace(fd + (size_t)i * C, C);
         }
     }
