@@ -50,11 +50,12 @@ void diffusion_net_free(DiffusionNet *net);
 
 // x (V, c_in) on the shape of ctx (ctx->k must equal cfg.k_eig) -> (V, c_out).
 // Memory: with g->record (training) every block's intermediates stay in the arena for the
-// backward (about 9 (V, width) tensors per block: 18 KB per vertex in float at width 128,
-// 4 blocks). Without (inference: g->record false) each block's intermediates are given back
-// after the block and only its output is kept, so the arena peaks at about 7 (V, width)
-// tensors whatever the number of blocks (3.6 KB per vertex); the values are the same bit for
-// bit (the same kernels on the same data).
+// backward (about 9 (V, width) tensors per block, 37.7 for 4 blocks: 19 KB per vertex in
+// float at width 128). Without (inference: g->record false) each block's intermediates are
+// given back after the block and only its output is kept, so the arena peaks at 7 (V, width)
+// tensors whatever the number of blocks (3.5 KB per vertex; test_diffusion_net_inference,
+// bench/diffusionnet_memory.c); the values are the same bit for bit (the same kernels on the
+// same data).
 Tensor *diffusion_net_forward(Graph *g, DiffusionNet *net, const ShapeCtx *ctx, Tensor *x);
 
 // FLOPs (a multiply-add counts 2) of one forward and one backward, counted analytically for
