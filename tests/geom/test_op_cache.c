@@ -22,6 +22,7 @@
 #include "core/safetensors.h"
 #include "geom/op_cache.h"
 #include "geom/shapes.h"
+#include "operators_asserts.h"
 
 typedef struct Warnings {
     int n;
@@ -45,27 +46,6 @@ static void rm_root(void) {
     char cmd[700];
     snprintf(cmd, sizeof cmd, "rm -rf '%s'", g_root);
     assert_int_equal(system(cmd), 0);
-}
-
-static void same_sparse(const SparseD *a, const SparseD *b) {
-    assert_int_equal(a->rows, b->rows);
-    assert_int_equal(a->nnz, b->nnz);
-    assert_memory_equal(a->rowptr, b->rowptr, sizeof(int) * (a->rows + 1));
-    assert_memory_equal(a->colind, b->colind, sizeof(int) * a->nnz);
-    assert_memory_equal(a->val, b->val, sizeof(double) * a->nnz);
-}
-
-static void same_ops(const Operators *a, const Operators *b) {
-    assert_int_equal(a->nv, b->nv);
-    assert_int_equal(a->k, b->k);
-    assert_memory_equal(&a->area, &b->area, sizeof(double));
-    assert_memory_equal(a->mass, b->mass, sizeof(double) * a->nv);
-    assert_memory_equal(a->evals, b->evals, sizeof(double) * a->k);
-    assert_memory_equal(a->evecs, b->evecs, sizeof(double) * a->nv * a->k);
-    assert_memory_equal(a->frames, b->frames, sizeof(double) * 9 * a->nv);
-    same_sparse(&a->L, &b->L);
-    same_sparse(&a->gradX, &b->gradX);
-    same_sparse(&a->gradY, &b->gradY);
 }
 
 static int count_files(const char *dir) {
@@ -118,7 +98,7 @@ static void load(Fixture *fx, int k, OpCacheStatus want) {
     DfmError err = {0};
     assert_int_equal(op_cache_load_or_build(&fx->cfg, &fx->m, k, &o, &st, &err), 0);
     assert_int_equal(st, want);
-    if (k == 12) same_ops(&o, &fx->fresh);
+    if (k == 12) assert_same_operators(&o, &fx->fresh);
     geom_operators_free(&o);
 }
 

@@ -19,35 +19,11 @@
 #include "geom/mesh_io.h"
 #include "geom/shape_prepare.h"
 #include "geom/shapes.h"
+#include "operators_asserts.h"
 
 enum { K = 10 };
 
 static char g_root[512];
-
-static void same_sparse(const SparseD *a, const SparseD *b) {
-    assert_int_equal(a->rows, b->rows);
-    assert_int_equal(a->nnz, b->nnz);
-    assert_memory_equal(a->rowptr, b->rowptr, sizeof(int) * (a->rows + 1));
-    assert_memory_equal(a->colind, b->colind, sizeof(int) * a->nnz);
-    assert_memory_equal(a->val, b->val, sizeof(double) * a->nnz);
-}
-
-static void same_spectrum(const Operators *a, const Operators *b) {
-    assert_int_equal(a->nv, b->nv);
-    assert_int_equal(a->k, b->k);
-    assert_memory_equal(&a->area, &b->area, sizeof(double));
-    assert_memory_equal(a->mass, b->mass, sizeof(double) * a->nv);
-    assert_memory_equal(a->evals, b->evals, sizeof(double) * a->k);
-    assert_memory_equal(a->evecs, b->evecs, sizeof(double) * a->nv * a->k);
-}
-
-static void same_all(const Operators *a, const Operators *b) {
-    same_spectrum(a, b);
-    assert_memory_equal(a->frames, b->frames, sizeof(double) * 9 * a->nv);
-    same_sparse(&a->L, &b->L);
-    same_sparse(&a->gradX, &b->gradX);
-    same_sparse(&a->gradY, &b->gradY);
-}
 
 static void spectrum_only(const Operators *o) {
     assert_non_null(o->mass);
@@ -130,25 +106,25 @@ static void test_spectrum_equals_full_build(void **state) {
     ShapeOpsOptions o = {.k = K, .cache = NULL, .parts = OPERATORS_SPECTRUM};
     assert_int_equal(geom_shape_operators(&s, &info, &fx->mesh, &o, &err), 0);
     assert_int_equal(info.status, OP_CACHE_DISABLED);
-    same_spectrum(&s, &fx->all);
+    assert_same_spectrum(&s, &fx->all);
     spectrum_only(&s);
     assert_true(info.build.ms_frames == 0 && info.build.ms_grad == 0);
     geom_operators_free(&s);
     o.parts = OPERATORS_ALL;
     assert_int_equal(geom_shape_operators(&s, NULL, &fx->mesh, &o, &err), 0);
-    same_all(&s, &fx->all);
+    assert_same_operators(&s, &fx->all);
     // geom_operators_keep_spectrum drops exactly the rest; a copy is deep and exact.
     Operators c;
     assert_int_equal(geom_operators_copy(&c, &s, &err), 0);
     assert_ptr_not_equal(c.evecs, s.evecs);
-    same_all(&c, &fx->all);
+    assert_same_operators(&c, &fx->all);
     geom_operators_keep_spectrum(&c);
     spectrum_only(&c);
-    same_spectrum(&c, &fx->all);
+    assert_same_spectrum(&c, &fx->all);
     Operators c2;
     assert_int_equal(geom_operators_copy(&c2, &c, &err), 0);
     spectrum_only(&c2);
-    same_spectrum(&c2, &fx->all);
+    assert_same_spectrum(&c2, &fx->all);
     geom_operators_free(&s), geom_operators_free(&c), geom_operators_free(&c2);
 }
 
@@ -169,18 +145,18 @@ static void test_cache_gives_the_build(void **state) {
     assert_int_equal(info.status, OP_CACHE_MISS);
     assert_int_equal(access(path, F_OK), 0);
     spectrum_only(&s);
-    same_spectrum(&s, &fx->all);
+    assert_same_spectrum(&s, &fx->all);
     geom_operators_free(&s);
     // Hits: the spectrum, and everything, byte for byte the build's.
     assert_int_equal(geom_shape_operators(&s, &info, &fx->mesh, &o, &err), 0);
     assert_int_equal(info.status, OP_CACHE_HIT);
     spectrum_only(&s);
-    same_spectrum(&s, &fx->all);
+    assert_same_spectrum(&s, &fx->all);
     geom_operators_free(&s);
     o.parts = OPERATORS_ALL;
     assert_int_equal(geom_shape_operators(&s, &info, &fx->mesh, &o, &err), 0);
     assert_int_equal(info.status, OP_CACHE_HIT);
-    same_all(&s, &fx->all);
+    assert_same_operators(&s, &fx->all);
     geom_operators_free(&s);
     // The same file as op_cache_load_or_build's: it reads it as a hit.
     OpCacheStatus st;
@@ -191,7 +167,7 @@ static void test_cache_gives_the_build(void **state) {
     cc.enabled = 0;
     assert_int_equal(geom_shape_operators(&s, &info, &fx->mesh, &o, &err), 0);
     assert_int_equal(info.status, OP_CACHE_DISABLED);
-    same_all(&s, &fx->all);
+    assert_same_operators(&s, &fx->all);
     geom_operators_free(&s);
 }
 
