@@ -3,7 +3,7 @@
 # training shapes, for remeshing augmentation (README "Robustness to the mesh").
 #
 # The WTFM and SURFMNet models trained on FAUST_r alone see one triangulation (FAUST_r's
-# remeshing) and lose 1-6 points on the anisotropic test set. This script writes
+# remeshing) and lose 0.5 (SURFMNet) to 5.6 (WTFM) on the anisotropic test set. This script writes
 # `dfm perturb` copies of every shape of SRC/train.txt (aniso and decimate variants, seed 11:
 # other draws than the seed-1 test sets) and a dataset OUT that holds, as symlinks,
 #   off/NAME.off          the original shapes          corres/NAME.vts
