@@ -4,6 +4,7 @@
 
 #include <string.h>
 
+#include "fmap/zoomout_range.h"
 #include "lib/handles.h"
 #include "train/match.h"
 
@@ -19,12 +20,14 @@ DFM_API int dfm_match(int *map, const DfmMesh *src, const DfmMesh *tgt, DfmModel
     MatchArgs a = match_args_defaults();
     if (zoomout_k0 == 0 && zoomout_k1 == 0) {
         a.zoom_none = true;
-    } else if (zoomout_k0 >= 2 && zoomout_k1 > zoomout_k0 && zoomout_k1 <= 300) {
+    } else if (zoomout_k0 >= FMAP_ZOOMOUT_K_MIN && zoomout_k1 >= zoomout_k0 && zoomout_k1 <= FMAP_ZOOMOUT_K_MAX) {
+        // The rule of dfm match --zoomout (fmap/zoomout_range.h); what the model and the
+        // meshes allow on top is checked by match_run, as for dfm match.
         a.k0 = zoomout_k0;
         a.k1 = zoomout_k1;
     } else if (zoomout_k0 != -1 || zoomout_k1 != -1) {
-        return dfm_error_set(err, "dfm_match: zoomout %d:%d: use -1, -1 (default), 0, 0 (none) or 2 <= k0 < k1 <= 300",
-                             zoomout_k0, zoomout_k1);
+        return dfm_error_set(err, "dfm_match: zoomout %d:%d: use -1, -1 (default), 0, 0 (none) or %s", zoomout_k0,
+                             zoomout_k1, FMAP_ZOOMOUT_RANGE_RULE);
     }
     a.src = "source";
     a.tgt = "target";

@@ -22,8 +22,9 @@ extern "C" {
 // Inputs:  src, tgt meshes (may be the same handle); model or NULL (axiomatic);
 //          zoomout_k0, zoomout_k1: -1, -1 for dfm match's default (with a model its
 //          eval.zoomout, without none), 0, 0 for no ZoomOut, else ZoomOut from k0 to k1
-//          (2 <= k0 < k1 <= 300; with a model k0 <= its fmap.k and k1 <= its model.k_eig, as
-//          `dfm match --zoomout K0:K1`); flags 0 or DFM_NO_CACHE.
+//          (2 <= k0 <= k1 <= 1024, k1 below both vertex counts; with a model k0 <= its fmap.k
+//          and k1 <= its model.k_eig: the rule of `dfm match --zoomout K0:K1`); flags 0 or
+//          DFM_NO_CACHE.
 // Outputs: map (V_src): the tgt vertex of each src vertex.
 // Returns 0, or -1 with err set (bad ranges, a mesh with too few vertices, solver failure).
 DFM_API int dfm_match(int *map, const DfmMesh *src, const DfmMesh *tgt, DfmModel *model, int zoomout_k0,

@@ -247,6 +247,10 @@ static void test_match(void **state) {
     DfmError e1 = {0};
     assert_int_equal(dfm_match(m1, a, b, NULL, 40, 30, 0, &e1), -1);
     assert_non_null(strstr(e1.msg, "zoomout"));
+    assert_non_null(strstr(e1.msg, "2 <= K0 <= K1 <= 1024"));  // the CLI's rule (fmap/zoomout_range.h)
+    DfmError e0 = {0};
+    assert_int_equal(dfm_match(m1, a, b, NULL, 1, 30, 0, &e0), -1);
+    assert_true(e0.failed);
     DfmError e2 = {0};
     assert_int_equal(dfm_match(m1, a, b, model, 30, 200, 0, &e2), -1);
     assert_true(e2.failed);
