@@ -16,6 +16,11 @@
 #               takes them out of train.txt (data.val_list), and no other version of them
 #               is in train.txt
 #   test.txt    SRC/test.txt (the originals), so `dfm eval --test` on OUT is the clean test set.
+#   train_orig.txt  the training shapes without their copies, then the validation shapes as in
+#               val.txt: a model trained without augmentation is chosen on the same validation
+#               pairs (data.train_list: train_orig.txt, data.val_list: val.txt).
+# VAL="NAME ...": the validation shapes by name instead of the last ones (e.g. one per species of
+# SMAL_r); every other shape of SRC/train.txt is a training shape. Not together with N_TRAIN.
 # The ground truth is carried through by dfm perturb, so validation pairs mixing an original
 # and a remeshed shape are scored exactly. The generated data stays out of the repository
 # (derived from the licensed data): only this script and its seed are committed.
@@ -25,8 +30,15 @@ src=${1:-${DFM_DATA:-../shared/data}/FAUST_r}
 out=${2:-runs/augdata/faust_r_remesh_mix}
 build=${BUILD:-build/release}
 seed=${SEED:-11}
+val_names=${VAL:-}
+if [ -n "$val_names" ] && [ -n "${N_TRAIN:-}" ]; then
+  echo "make_remesh_mix: VAL and N_TRAIN both choose the validation shapes; give one" >&2; exit 1
+fi
 n_train=${N_TRAIN:-70}
 [ -f "$src/train.txt" ] || { echo "make_remesh_mix: $src/train.txt not found (SRC: a dataset directory)" >&2; exit 1; }
+for v in $val_names; do
+  grep -qx "$v" "$src/train.txt" || { echo "make_remesh_mix: VAL shape '$v' is not in $src/train.txt" >&2; exit 1; }
+done
 if [ -n "${DFM_BIN:-}" ]; then dfm=$DFM_BIN; else cmake --build "$build" --target dfm -j2 >/dev/null; dfm=$build/dfm; fi
 src=$(cd "$src" && pwd)
 mkdir -p "$out"
@@ -41,26 +53,32 @@ link() {  # from-dir name prefix
   ln -sfn "$1/corres/$2.vts" "$out/corres/$3$2.vts"
 }
 mapfile -t names < <(grep -v '^[[:space:]]*$' "$src/train.txt")
+is_val() {  # index name: the shape is a validation shape
+  if [ -n "$val_names" ]; then [[ " $val_names " == *" $2 "* ]]; else [ "$1" -ge "$n_train" ]; fi
+}
 : > "$out/train.txt.tmp"
 : > "$out/val.txt.tmp"
+: > "$out/train_orig.txt.tmp"
 for i in "${!names[@]}"; do
   n=${names[$i]}
   link "$src" "$n" ""
   link "$gen/aniso" "$n" aniso_
   link "$gen/decimate" "$n" dec_
-  if [ "$i" -lt "$n_train" ]; then
-    printf '%s\naniso_%s\ndec_%s\n' "$n" "$n" "$n" >> "$out/train.txt.tmp"
-  else
+  if is_val "$i" "$n"; then
     printf '%s\n' "$n" >> "$out/val.txt.tmp"
+  else
+    printf '%s\naniso_%s\ndec_%s\n' "$n" "$n" "$n" >> "$out/train.txt.tmp"
+    printf '%s\n' "$n" >> "$out/train_orig.txt.tmp"
   fi
 done
 # The validation list: originals first, then their anisotropic versions.
 sed 's/^/aniso_/' "$out/val.txt.tmp" > "$out/val_aniso.tmp"
 cat "$out/val_aniso.tmp" >> "$out/val.txt.tmp"
 cat "$out/val.txt.tmp" >> "$out/train.txt.tmp"
+cat "$out/val.txt.tmp" >> "$out/train_orig.txt.tmp"
 rm -f "$out/val_aniso.tmp"
 while read -r n; do [ -n "$n" ] && link "$src" "$n" ""; done < "$src/test.txt"
 cp "$src/test.txt" "$out/test.txt.tmp"
-for f in train val test; do mv "$out/$f.txt.tmp" "$out/$f.txt"; done
+for f in train val test train_orig; do mv "$out/$f.txt.tmp" "$out/$f.txt"; done
 n_val=$(wc -l < "$out/val.txt")
 echo "make_remesh_mix: $out: $(( $(wc -l < "$out/train.txt") - n_val )) training shapes, $n_val validation shapes"

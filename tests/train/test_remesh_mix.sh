@@ -84,6 +84,21 @@ N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$out" > "$tmp/log2" 2
 md5sum "$out"/generated/*/off/*.off | awk '{print $1}' > "$tmp/md5_2"
 check "a second run writes the same lists and meshes" cmp -s "$tmp/md5_1" "$tmp/md5_2"
 check "... and the same train.txt" cmp -s "$tmp/train1" "$out/train.txt"
+printf '%s\n' tr_reg_000 tr_reg_001 tr_reg_002 tr_reg_003 aniso_tr_reg_003 > "$tmp/want_train_orig"
+check "train_orig.txt: the training originals, then the validation shapes" cmp -s "$tmp/want_train_orig" "$out/train_orig.txt"
+# VAL names the validation shapes (e.g. one per species): here tr_reg_001, from the middle.
+rm -rf "$tmp/mixv"
+VAL="tr_reg_001" bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixv" > "$tmp/logv" 2>&1
+check "VAL: exits 0 with 9 training and 2 validation shapes" grep -q "9 training shapes, 2 validation shapes" "$tmp/logv"
+printf '%s\n' tr_reg_000 aniso_tr_reg_000 dec_tr_reg_000 tr_reg_002 aniso_tr_reg_002 dec_tr_reg_002 \
+  tr_reg_003 aniso_tr_reg_003 dec_tr_reg_003 tr_reg_001 aniso_tr_reg_001 > "$tmp/want_trainv"
+check "VAL: train.txt holds the other shapes in 3 versions, then the named one" cmp -s "$tmp/want_trainv" "$tmp/mixv/train.txt"
+printf '%s\n' tr_reg_001 aniso_tr_reg_001 > "$tmp/want_valv"
+check "VAL: val.txt is the named shape, original and anisotropic" cmp -s "$tmp/want_valv" "$tmp/mixv/val.txt"
+VAL="tr_reg_042" bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixw" > "$tmp/logw" 2>&1
+check "VAL: a name not in train.txt is a clear error" [ $? -ne 0 ] && grep -q "VAL shape 'tr_reg_042' is not in" "$tmp/logw"
+VAL="tr_reg_001" N_TRAIN=2 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixw" > "$tmp/logw2" 2>&1
+check "VAL with N_TRAIN is refused" [ $? -ne 0 ] && grep -q "give one" "$tmp/logw2"
 N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$tmp/nonexistent" "$tmp/x" > "$tmp/log3" 2>&1
 check "a missing source is a clear error" [ $? -ne 0 ] && grep -q "nonexistent/train.txt not found" "$tmp/log3"
 [ $fails -eq 0 ] && echo "all checks passed" || echo "$fails check(s) failed"
