@@ -7,17 +7,22 @@
 // writes DIR/<name>.evals.txt (K lines, "%.17g") and DIR/<name>.evecs.npy (V × K float64,
 // C order), <name> being the file name without its extension: both files or neither (staged,
 // train/staged_dir.h), and DIR is created only with the first mesh's outputs.
+// --prune [--unused-days N]: first removes from the cache what no dfm opens again (old-format
+// files, temporary files of killed writes; with --unused-days, cache files not used for N days:
+// geom/op_cache_prune.h) and prints what it removed and kept; the meshes are then optional.
 // Exit code: 0 all meshes done, 1 at least one failed (each failure is reported and the other
 // meshes are still processed), 2 usage error.
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "core/npy.h"
 #include "core/timer.h"
 #include "geom/mesh_io.h"
 #include "geom/op_cache.h"
+#include "geom/op_cache_prune.h"
 #include "geom/shape_prepare.h"
 #include "train/cli_args.h"
 #include "train/commands.h"
@@ -45,7 +50,8 @@ static int write_evals(const char *path, const double *evals, int k, DfmError *e
 
 int cmd_precompute(int argc, char **argv) {
     int k = 128;
-    bool normalize = true, no_cache = false;
+    bool normalize = true, no_cache = false, prune = false;
+    int unused_days = -1;
     const char *out_dir = NULL;
     OpCacheConfig cfg;
     op_cache_default_config(&cfg);
@@ -59,10 +65,17 @@ int cmd_precompute(int argc, char **argv) {
         {"no-cache", 0, CLI_FLAG, &no_cache, NULL, "neither read nor write the cache", .what = NULL},
         {"no-normalize", 0, CLI_UNSET, &normalize, NULL,
          "use the coordinates as they are (default: centre, scale to unit area)", .what = NULL},
+        {"prune", 0, CLI_FLAG, &prune, NULL,
+         "first remove from the cache what no dfm reads again (old-format .dfmops files,\n"
+         "temporary files of killed writes); MESH... is then optional",
+         .what = NULL},
+        {"unused-days", 0, CLI_INT, &unused_days, "N",
+         "with --prune, also remove cache files not used for N days (a cache hit counts as a use)", .lo = 0,
+         .hi = 100000},
     };
     const CliCommand cmd = {
         .name = "precompute",
-        .synopsis = "MESH... [--k K] [--out DIR] [--cache DIR] [--no-cache] [--no-normalize]",
+        .synopsis = "MESH... [--k K] [--out DIR] [--cache DIR] [--no-cache] [--no-normalize] [--prune [--unused-days N]]",
         .about = "Builds (or loads from the operator cache) each mesh's Laplacian, mass, K eigenpairs,\n"
                  "tangent frames and gradient operators.",
         .options = options,
@@ -78,6 +91,36 @@ int cmd_precompute(int argc, char **argv) {
         return prc;
     }
     if (no_cache) cfg.enabled = 0;
+    if (unused_days >= 0 && !prune) {
+        free(meshes);
+        return cli_usage_error(&cmd, "--unused-days needs --prune");
+    }
+    if (prune) {
+        if (no_cache) {
+            free(meshes);
+            return cli_usage_error(&cmd, "--prune and --no-cache: nothing to prune without a cache");
+        }
+        DfmError err = {0};
+        OpCachePruneStats st;
+        char dir[4096] = "";
+        int rc = op_cache_dir(&cfg, dir, sizeof dir, &err) ||
+                 op_cache_prune(&cfg, unused_days >= 0 ? (long long)unused_days * 86400 : -1, (long long)time(NULL),
+                                &st, &err);
+        if (rc) {
+            fprintf(stderr, "dfm precompute: --prune: %s\n", err.msg);
+            free(meshes);
+            return 1;
+        }
+        printf("dfm precompute: cache %s: removed %d old-format, %d temporary and %d unused file(s), %.1f MB; "
+               "kept %d file(s), %.1f MB\n",
+               dir, st.removed_old_format, st.removed_tmp, st.removed_unused, (double)st.bytes_removed / 1e6, st.kept,
+               (double)st.bytes_kept / 1e6);
+        fflush(stdout);
+        if (nm == 0) {
+            free(meshes);
+            return 0;
+        }
+    }
     if (nm == 0) {
         free(meshes);
         return cli_usage_error(&cmd, "no mesh given");

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "core/hash.h"
+#include "geom/op_cache_prune.h"
 #include "geom/grad_ops.h"
 
 // Eigen tolerance used by geom_operators_build (geom_eigs with tol 0 → 1e-10), in the key so
@@ -134,6 +135,7 @@ int op_cache_load_or_build(const OpCacheConfig *cfg_in, const Mesh *m, int k, Op
     if (access(path, F_OK) == 0) {
         if (op_cache_read_file(path, key, m->nv, m->nf, k, out, &cerr) == 0) {
             if (status) *status = OP_CACHE_HIT;
+            op_cache_touch(path);  // the age op_cache_prune goes by: time since last use
             return 0;
         }
         warn(cfg, "ignoring operator cache file: %s; rebuilding it", cerr.msg);

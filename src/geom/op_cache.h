@@ -22,7 +22,7 @@
 // and the shape the counts imply, and well-formed CSR arrays. Otherwise a warning names the
 // file and the failed check and the operators are rebuilt and the file rewritten. Files of the
 // format before it (version 1, "<key>.dfmops", a binary header) are not read: the new name
-// makes them stale files that nothing opens (delete them), and one under the new name is
+// makes them stale files that nothing opens (op_cache_prune.h deletes them), and one under the new name is
 // refused as the old format and rebuilt. A hit returns exactly the bytes that were stored, so it
 // is bit-identical to the build that wrote it (and the build is deterministic).
 //

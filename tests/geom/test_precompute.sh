@@ -135,6 +135,35 @@ expect_rc 1 "needs more than 100000 vertices" "$mesh" --k 100000 --no-cache
 touch "$tmp/afile"
 expect_rc 2 "is a file" "$mesh" --out "$tmp/afile" --no-cache
 expect_rc 2 "would both write" "$mesh" "$mesh" --out "$tmp/o" --no-cache
+# --prune: the old-format file and a stale temporary file go, the cache file stays; with
+# --unused-days 0 after aging it, the cache file goes too; other files are never touched.
+pc=$tmp/cache
+cf=$(ls "$pc" | grep '\.ops\.safetensors$' | head -1)
+key=${cf%%.*}
+printf 'old' > "$pc/$key.dfmops"
+printf 'tmp' > "$pc/$key.ops.safetensors.tmp.AbCdEf"; touch -d '3 hours ago' "$pc/$key.ops.safetensors.tmp.AbCdEf"
+printf 'mine' > "$pc/README.txt"; touch -d '1000 days ago' "$pc/README.txt"
+"$DFM_BIN" precompute --prune --cache "$pc" >"$tmp/p1" 2>&1; rc=$?
+cat "$tmp/p1"
+check "--prune without meshes exits 0" [ $rc -eq 0 ]
+check "--prune reports 1 old-format, 1 temporary, 0 unused removed, 1 kept" \
+  grep -q "removed 1 old-format, 1 temporary and 0 unused file(s), 0.0 MB; kept 1 file(s)" "$tmp/p1"
+check "--prune keeps the cache file and other files" [ -f "$pc/$cf" -a -f "$pc/README.txt" ]
+check "--prune removed the old format and the stale temporary file" \
+  [ ! -e "$pc/$key.dfmops" -a ! -e "$pc/$key.ops.safetensors.tmp.AbCdEf" ]
+"$DFM_BIN" precompute "$mesh" --k $K --cache "$pc" >"$tmp/p2" 2>&1
+check "a cache hit refreshes the file's time" [ "$(( $(date +%s) - $(stat -c %Y "$pc/$cf") ))" -lt 60 ]
+touch -d '10 days ago' "$pc/$cf"
+"$DFM_BIN" precompute --prune --unused-days 20 --cache "$pc" >"$tmp/p3" 2>&1
+check "--unused-days 20 keeps a file used 10 days ago" [ -f "$pc/$cf" ]
+"$DFM_BIN" precompute --prune --unused-days 5 "$mesh" --k $K --cache "$pc" >"$tmp/p4" 2>&1; rc=$?
+check "--unused-days 5 removes it, then the mesh is rebuilt and cached" \
+  [ $rc -eq 0 ] && grep -q "0 temporary and 1 unused" "$tmp/p4" && grep -q "built, cached" "$tmp/p4" && [ -f "$pc/$cf" ]
+check "README.txt in the cache directory is untouched" [ -f "$pc/README.txt" ]
+expect_rc 2 "--unused-days needs --prune" "$mesh" --unused-days 3 --cache "$pc"
+expect_rc 2 "nothing to prune without a cache" --prune --no-cache
+touch "$tmp/notadir"
+expect_rc 1 "cannot read the directory" --prune --cache "$tmp/notadir"
 "$DFM_BIN" precompute --help >"$tmp/h" 2>&1
 check "--help exits 0 with usage" grep -q '^usage: dfm precompute' "$tmp/h"
 
