@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
+#include <dirent.h>
 #include <string.h>
 
 #include "test_util.h"
@@ -284,19 +285,25 @@ static void test_file(void **state) {
     dfm_error_clear(&err);
     assert_int_equal(config_load_file(&c, "/nonexistent/x.yaml", &err), -1);
     assert_non_null(strstr(err.msg, "/nonexistent/x.yaml"));
-    char path[512];
-    const char *src = test_source_dir();
-    const char *names[] = {"configs/demo.yaml", "configs/faust_r_unsupervised.yaml", "configs/faust_r_supervised.yaml",
-                           "configs/smal_r_unsupervised.yaml"};
-    for (int i = 0; i < 4; i++) {
-        snprintf(path, sizeof path, "%s/%s", src, names[i]);
-        FILE *f = fopen(path, "r");
-        if (!f) continue;  // the configs land with the train command
-        fclose(f);
+    // Every config the repository ships loads without error (a key renamed in config.c
+    // without updating configs/ fails here).
+    char dirp[512], path[1024];
+    snprintf(dirp, sizeof dirp, "%s/configs", test_source_dir());
+    DIR *d = opendir(dirp);
+    assert_non_null(d);
+    int n = 0;
+    struct dirent *e;
+    while ((e = readdir(d))) {
+        size_t len = strlen(e->d_name);
+        if (len < 6 || strcmp(e->d_name + len - 5, ".yaml")) continue;
+        snprintf(path, sizeof path, "%s/%s", dirp, e->d_name);
         config_defaults(&c);
         dfm_error_clear(&err);
         if (config_load_file(&c, path, &err)) fail_msg("%s", err.msg);
+        n++;
     }
+    closedir(d);
+    assert_true(n >= 10);  // demo, FAUST_r and SMAL_r configs
 }
 
 int main(void) {
