@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "fmap/nn_dist.h"
+#include "fmap/nn_search.h"
 #include "fmap/nn_select.h"
 
 enum {
@@ -547,3 +548,67 @@ int fmap_nn_search_tree(int *nn, double *dist2, const double *query, int nq, int
 }
 
 
+
+double fmap_nn_tree_probe(const FmapNNTree *t, const double *query, int nq, int ldq, int samples, DfmError *err) {
+    if (!t || t->n < 1) return dfm_error_set(err, "fmap_nn_tree_probe: empty tree");
+    if (nq < 1 || ldq < t->dim || samples < 1)
+        return dfm_error_set(err, "fmap_nn_tree_probe: bad sizes nq=%d ldq=%d samples=%d (need nq, samples >= 1, ldq >= dim = %d)",
+                             nq, ldq, samples, t->dim);
+    if (samples > nq) samples = nq;
+    const int dim = t->dim;
+    double *w = malloc(sizeof(double) * (size_t)(t->m4 + dim));
+    float *qf = malloc(sizeof(float) * (size_t)(dim + 1));
+    if (!w || !qf) {
+        free(w), free(qf);
+        return dfm_error_set(err, "fmap_nn_tree_probe: out of memory (query scratch)");
+    }
+    long long rows = 0, nodes = 0;
+    for (int s = 0; s < samples; s++) {
+        const int i = (int)((long long)s * nq / samples);
+        const double *q = query + (size_t)i * ldq;
+        const double n2 = row_norm2(q, dim);
+        if (!isfinite(n2) || !(n2 < 1e30)) {
+            free(w), free(qf);
+            return dfm_error_set(err, "fmap_nn_tree_probe: query row %d is not finite or too large (|q|^2 = %g)", i, n2);
+        }
+        Query qq = {.w = w, .qf = qf};
+        query_prepare(&qq, t, q, w + t->m4);
+        int bj;
+        double best;
+        greedy_guess(t, &qq, &bj, &best, &rows, &nodes);
+        search_one(t, &qq, &bj, &best, &rows, &nodes);
+    }
+    free(w), free(qf);
+    return (double)nodes / samples;
+}
+
+int fmap_nn_tree_pays(int nr, double nodes_per_query) { return FMAP_NN_TREE_COST * nodes_per_query < (double)nr; }
+
+int fmap_nn_search_auto(int *nn, double *dist2, const double *query, int nq, int ldq, const double *ref, int nr,
+                        int ldr, int dim, FmapNNAutoInfo *info, DfmError *err) {
+    if (info) *info = (FmapNNAutoInfo){0, 0.0};
+    if (nr < FMAP_NN_TREE_MIN_REFS) return fmap_nn_search(nn, dist2, query, nq, ldq, ref, nr, ldr, dim, err);
+    if (nq < 1 || dim < 1 || ldq < dim || ldr < dim)
+        return dfm_error_set(err,
+                             "fmap_nn_search_auto: bad sizes nq=%d nr=%d dim=%d ldq=%d ldr=%d "
+                             "(need nq, nr, dim >= 1 and ld >= dim)",
+                             nq, nr, dim, ldq, ldr);
+    FmapNNTree t;
+    if (fmap_nn_tree_build(&t, ref, nr, ldr, dim, err)) return -1;
+    const double nodes = fmap_nn_tree_probe(&t, query, nq, ldq, FMAP_NN_TREE_PROBE, err);
+    if (nodes < 0) {
+        fmap_nn_tree_free(&t);
+        return -1;
+    }
+    const int tree = fmap_nn_tree_pays(nr, nodes);
+    if (info) *info = (FmapNNAutoInfo){tree, nodes};
+    int rc;
+    if (tree) {
+        rc = fmap_nn_tree_search(nn, dist2, &t, query, nq, ldq, NULL, NULL, err);
+        fmap_nn_tree_free(&t);
+    } else {
+        fmap_nn_tree_free(&t);
+        rc = fmap_nn_search(nn, dist2, query, nq, ldq, ref, nr, ldr, dim, err);
+    }
+    return rc;
+}

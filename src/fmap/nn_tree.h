@@ -41,7 +41,7 @@
 #include "core/error.h"
 
 enum {
-    FMAP_NN_TREE_MIN_REFS = 20000,  // fmap_pointmap_from_C searches through the tree from here on
+    FMAP_NN_TREE_MIN_REFS = 20000,  // fmap_pointmap_from_C considers the tree from here on
                               // (below, the float GEMM brute force is as fast: 10k rows, equal)
     FMAP_NN_TREE_LEAF = 32,   // rows per leaf at most (a multiple of 8)
     FMAP_NN_TREE_FRAME = 32,  // principal directions the boxes are taken in (at most dim)
@@ -90,6 +90,47 @@ typedef struct FmapNNTreeStats {
 // Returns 0, or -1 with err set (bad sizes, guess out of range, non-finite query, memory).
 int fmap_nn_tree_search(int *nn, double *dist2, const FmapNNTree *t, const double *query, int nq, int ldq,
                         const int *guess, FmapNNTreeStats *stats, DfmError *err);
+
+// ---- choosing between the tree and the brute force (fmap_pointmap_from_C) ----
+//
+// How much the tree saves depends on the data, not only on (V, dim): on the generated 41k
+// pairs (bench/run first_map, process CPU, 2 threads) the tree takes 0.71x the brute force's
+// time for the axiomatic first map at dim 35 and 0.75x at dim 50, but 1.9x at dim 128 (96% of the
+// references within 1% of the nearest distance) and 3.3x for the fitted C of a model
+// (faust_r_wtfm, dim 50: 2,500 nodes per query). Per query the tree's work is about
+// FMAP_NN_TREE_COST float rows of a leaf scan per node it opens, the brute force's nr rows of
+// its float GEMM, at the same cost per coordinate, so the tree pays when
+// FMAP_NN_TREE_COST · nodes per query < nr. The nodes per query are measured on a sample of
+// the queries (fmap_nn_tree_probe) before the search; the choice changes only the time, never
+// the result (both are fmap_nn_search's map, bit for bit).
+enum {
+    FMAP_NN_TREE_COST = 45,     // leaf-scan rows of work per opened node, in brute-force rows
+    FMAP_NN_TREE_PROBE = 256,   // queries the probe searches
+};
+
+// Mean number of nodes (bounds computed) per query of a tree search, on `samples` evenly
+// spaced queries (i = ⌊s·nq / samples⌋), searched one after the other in this thread from their
+// greedy bound: the same number for any thread count and OpenBLAS kernel.
+// Inputs: query (nq, dim) with leading dimension ldq ≥ t->dim; 1 ≤ samples (at most nq used).
+// Returns the mean (≥ 1), or -1 with err set (bad sizes, non-finite query, memory).
+double fmap_nn_tree_probe(const FmapNNTree *t, const double *query, int nq, int ldq, int samples, DfmError *err);
+
+// The cost rule: 1 when a tree search of nodes_per_query nodes (fmap_nn_tree_probe) is
+// expected to cost less than the brute force over nr references, else 0.
+int fmap_nn_tree_pays(int nr, double nodes_per_query);
+
+// What fmap_nn_search_auto did.
+typedef struct FmapNNAutoInfo {
+    int tree;            // 1: searched through the tree; 0: fmap_nn_search
+    double probe_nodes;  // the probe's nodes per query (0 when no tree was built)
+} FmapNNAutoInfo;
+
+// The search of fmap_pointmap_from_C: fmap_nn_search below FMAP_NN_TREE_MIN_REFS references;
+// else the tree is built and probed, and searched when fmap_nn_tree_pays, the brute force run
+// otherwise. Arguments as fmap_nn_search; info or NULL. The result is fmap_nn_search's, bit
+// for bit, whichever way is taken.
+int fmap_nn_search_auto(int *nn, double *dist2, const double *query, int nq, int ldq, const double *ref, int nr,
+                        int ldr, int dim, FmapNNAutoInfo *info, DfmError *err);
 
 // Build, search, free: the drop-in for fmap_nn_search (same arguments, plus guess or NULL).
 int fmap_nn_search_tree(int *nn, double *dist2, const double *query, int nq, int ldq, const double *ref, int nr,

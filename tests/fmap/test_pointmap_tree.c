@@ -5,8 +5,9 @@
 // of fmap_pointmap_from_C (V ≥ FMAP_NN_TREE_MIN_REFS) on a smooth synthetic embedding; a real
 // FAUST_r pair's first point map. The linear-time warm-search clusters (fmap/nn_cells.h): a
 // partition, exactly fmap_nn_clusters_build's for one chunk, and the warm search with them equal
-// to the brute force (all-zero and near guesses). Clear errors on bad input. tools/test.sh reruns
-// this under every OpenBLAS kernel the CPU has.
+// to the brute force (all-zero and near guesses). fmap_nn_search_auto's choice between the tree
+// and the brute force (the probe and the cost rule) and its map. Clear errors on bad input.
+// tools/test.sh reruns this under every OpenBLAS kernel the CPU has.
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -156,6 +157,12 @@ static void test_pointmap_tree_path(void **state) {
             assert_int_equal(fmap_nn_search(ref, NULL, ey, nv, k, emb, nv, k, k, &err), 0);
             assert_memory_equal(pt, ref, sizeof(int) * nv);
             assert_true(st.rows < (long long)nv * nv / 20);  // far below the brute force's V²
+            // fmap_pointmap_from_C's own search takes the tree here (the probe says it pays).
+            FmapNNAutoInfo info;
+            assert_int_equal(fmap_nn_search_auto(pt, NULL, ey, nv, k, emb, nv, k, k, &info, &err), 0);
+            assert_int_equal(info.tree, 1);
+            assert_true(info.probe_nodes >= 1 && fmap_nn_tree_pays(nv, info.probe_nodes));
+            assert_memory_equal(pt, ref, sizeof(int) * nv);
             free(pt);
         }
         assert_memory_equal(p, ref, sizeof(int) * nv);
@@ -169,6 +176,78 @@ static void test_pointmap_tree_path(void **state) {
     }
     omp_set_num_threads(max_threads);
     free(ex), free(ey), free(c), free(p), free(ref), free(emb);
+}
+
+// The choice of fmap_nn_search_auto (the search of fmap_pointmap_from_C): the cost rule at its
+// boundary; below FMAP_NN_TREE_MIN_REFS the brute force without a probe; Gaussian noise in 128
+// dimensions, where a tree cannot prune, the brute force; a first point map's shape in 30
+// dimensions (queries and references near smooth surfaces, the references shrunk), the tree. Every time
+// the brute force's map and distances, bit for bit, for 1 and 2 threads; the probe is the same
+// for both.
+static void check_auto(int nq, int nr, int dim, int kind, int want_tree) {
+    Rng rng;
+    rng_seed(&rng, (uint64_t)(nq + 3 * nr + 7 * dim + kind));
+    double *r = malloc(sizeof(double) * nr * dim), *q = malloc(sizeof(double) * nq * dim);
+    if (kind == 0) {  // noise
+        for (int e = 0; e < nr * dim; e++) r[e] = rng_normal(&rng);
+        for (int e = 0; e < nq * dim; e++) q[e] = rng_normal(&rng);
+    } else {  // two smooth clouds, the references shrunk (the first map of a fitted C)
+        make_rows(r, nr, dim, 0.3, 0.0, &rng);
+        make_rows(q, nq, dim, 1.0, 0.0, &rng);
+    }
+    int *ref = malloc(sizeof(int) * nq), *nn = malloc(sizeof(int) * nq);
+    double *d_ref = malloc(sizeof(double) * nq), *d_nn = malloc(sizeof(double) * nq);
+    DfmError err = {0};
+    assert_int_equal(fmap_nn_search(ref, d_ref, q, nq, dim, r, nr, dim, dim, &err), 0);
+    const int max_threads = omp_get_max_threads();
+    double probe1 = -1;
+    for (int threads = 1; threads <= 2; threads++) {
+        omp_set_num_threads(threads);
+        FmapNNAutoInfo info;
+        memset(nn, 0xff, sizeof(int) * nq);
+        assert_int_equal(fmap_nn_search_auto(nn, d_nn, q, nq, dim, r, nr, dim, dim, &info, &err), 0);
+        if (info.tree != want_tree)
+            fprintf(stderr, "nq=%d nr=%d dim=%d kind %d: tree=%d (probe %.0f nodes per query), expected %d\n", nq, nr,
+                    dim, kind, info.tree, info.probe_nodes, want_tree);
+        assert_int_equal(info.tree, want_tree);
+        assert_memory_equal(nn, ref, sizeof(int) * nq);
+        assert_memory_equal(d_nn, d_ref, sizeof(double) * nq);
+        if (nr < FMAP_NN_TREE_MIN_REFS) assert_true(info.probe_nodes == 0.0);
+        else if (threads == 1) probe1 = info.probe_nodes;
+        else assert_true(info.probe_nodes == probe1);
+    }
+    omp_set_num_threads(max_threads);
+    free(r), free(q), free(ref), free(nn), free(d_ref), free(d_nn);
+}
+
+static void test_auto_choice(void **state) {
+    (void)state;
+    // The rule: the tree pays when FMAP_NN_TREE_COST · nodes < nr.
+    assert_int_equal(fmap_nn_tree_pays(FMAP_NN_TREE_COST * 1000, 999.5), 1);
+    assert_int_equal(fmap_nn_tree_pays(FMAP_NN_TREE_COST * 1000, 1000.0), 0);
+    assert_int_equal(fmap_nn_tree_pays(FMAP_NN_TREE_MIN_REFS, (double)FMAP_NN_TREE_MIN_REFS), 0);
+    check_auto(300, 5000, 35, 1, 0);  // below FMAP_NN_TREE_MIN_REFS: no tree, no probe
+    check_auto(sanitizer() ? 600 : 2000, FMAP_NN_TREE_MIN_REFS, 128, 0, 0);  // noise: the brute force
+    check_auto(sanitizer() ? 600 : 2000, FMAP_NN_TREE_MIN_REFS + 5000, 30, 1, 1);  // a first map: the tree
+    // The probe: deterministic and checked.
+    enum { N = 3000, D = 6 };
+    double *r = malloc(sizeof(double) * N * D);
+    Rng rng;
+    rng_seed(&rng, 5);
+    make_rows(r, N, D, 1.0, 0.0, &rng);
+    FmapNNTree t;
+    DfmError err = {0};
+    assert_int_equal(fmap_nn_tree_build(&t, r, N, D, D, &err), 0);
+    const double a = fmap_nn_tree_probe(&t, r, N, D, 64, &err), b = fmap_nn_tree_probe(&t, r, N, D, 64, &err);
+    assert_true(a >= 1.0 && a == b);
+    assert_true(fmap_nn_tree_probe(&t, r, N, D, 0, &err) < 0);
+    assert_non_null(strstr(err.msg, "samples=0"));
+    r[(size_t)(N / 2) * D + 1] = NAN;  // row N/2 is sample 32 of 64
+    DfmError err2 = {0};
+    assert_true(fmap_nn_tree_probe(&t, r, N, D, 64, &err2) < 0);
+    assert_non_null(strstr(err2.msg, "query row 1500 is not finite"));
+    fmap_nn_tree_free(&t);
+    free(r);
 }
 
 static void test_bad_input(void **state) {
@@ -286,6 +365,7 @@ int main(void) {
         cmocka_unit_test(test_tree_matches_brute_force),
         cmocka_unit_test(test_ties),
         cmocka_unit_test(test_pointmap_tree_path),
+        cmocka_unit_test(test_auto_choice),
         cmocka_unit_test(test_bad_input),
         cmocka_unit_test(test_chunked_clusters),
     };
