@@ -97,9 +97,10 @@ int fmap_nn_tree_search(int *nn, double *dist2, const FmapNNTree *t, const doubl
 // pairs (bench/run first_map, process CPU, 2 threads) the tree takes 0.71x the brute force's
 // time for the axiomatic first map at dim 35 and 0.75x at dim 50, but 1.9x at dim 128 (96% of the
 // references within 1% of the nearest distance) and 3.3x for the fitted C of a model
-// (faust_r_wtfm, dim 50: 2,500 nodes per query). Per query the tree's work is about
-// FMAP_NN_TREE_COST float rows of a leaf scan per node it opens, the brute force's nr rows of
-// its float GEMM, at the same cost per coordinate, so the tree pays when
+// (faust_r_wtfm, dim 50: 2,500 nodes per query); at 164k 0.29x (dim 35), 0.40x (dim 50), and
+// 1.7x for the model's C. Per query the tree's work is about FMAP_NN_TREE_COST rows of the
+// brute force's float GEMM per node it opens (measured 40–73 over those cases; 45 makes every
+// one of their choices the faster), the brute force's nr rows, so the tree pays when
 // FMAP_NN_TREE_COST · nodes per query < nr. The nodes per query are measured on a sample of
 // the queries (fmap_nn_tree_probe) before the search; the choice changes only the time, never
 // the result (both are fmap_nn_search's map, bit for bit).
