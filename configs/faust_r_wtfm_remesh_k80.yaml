@@ -1,0 +1,55 @@
+# FAUST_r, unsupervised WTFM with remeshing augmentation (configs/faust_r_wtfm_remesh.yaml: the
+# training shapes tr_reg_000-069 in three triangulations, made by tools/make_remesh_mix.sh) with an
+# 80 x 80 functional map (configs/faust_r_wtfm_k80.yaml: the point map of the ground-truth C scores
+# 1.87 at k = 50 and 1.24 at k = 80 on the FAUST_r test pairs, bench/run fmap_floor), cosine over
+# 2000 steps (the k = 50 remeshed run was best at step 1000-1500 of 4000).
+# Chosen on the 190 validation pairs of tr_reg_070-079, original and anisotropic: README
+# "Results on FAUST_r". Paths are relative to the repository root.
+data:
+  dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh
+  train_list: train.txt
+  test_list: test.txt
+  val_list: val.txt    # tr_reg_070-079, original and anisotropic (190 pairs), never trained on
+model:                 # DiffusionNet reference defaults (the authors': C_width 128, 4 blocks, C_out 128)
+  width: 128
+  n_blocks: 4
+  mlp_hidden: 128
+  dropout: 0.5
+  out_features: 128
+  k_eig: 128
+  input: wks
+  n_descr: 128
+fmap:
+  k: 80                # the paper: 50; 80 here (configs/faust_r_wtfm_k80.yaml, bench/run fmap_floor)
+  mu: 1.0e-3           # GeomFmaps' Laplacian term (the paper: 0; see above); the same as geomfmaps' default
+  mask: laplacian
+  both_directions: true
+  layer: wtfm
+  wtfm_scales: 5       # Nf = 5 (the paper's Fig. 6)
+  wtfm_solve: paper    # Eq. 8; "lstsq" is the exact minimiser of Eq. 5
+loss:
+  type: unsupervised
+  w_bij: 0             # the paper uses no SURFMNet term
+  w_orth: 0
+  w_lap: 0
+  w_pre: 0
+  w_couple: 0
+  w_orient: 0
+  w_sinkhorn: 1.0
+  sinkhorn_eps: 0.02   # the authors' exp(-d / (2 sigma^2)), sigma 0.1, d / mean(d)
+  sinkhorn_iters: 10
+  sinkhorn_samples: 500
+optim:
+  type: adam
+  lr: 1.0e-3
+  schedule: cosine     # to 0 at the last step (the constant-lr run collapsed at its end)
+train:
+  steps: 2000
+  checkpoint_every: 500
+  seed: 1
+  log_every: 50
+  out_dir: runs/faust_r_wtfm_remesh_k80
+  augment: false       # WKS is rotation invariant
+eval:
+  every: 250
+  zoomout: ""
