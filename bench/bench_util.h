@@ -3,7 +3,9 @@
 #ifndef DFM_BENCH_UTIL_H
 #define DFM_BENCH_UTIL_H
 
+#include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 
 // qsort order of doubles, ascending.
@@ -23,6 +25,31 @@ static inline double bench_cpu_ms(void) {
     struct timespec ts;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+enum { BENCH_NAME_LEN = 128 };  // a shape name in a dataset list, with its terminator
+
+// The shape names of a dataset list file (one per line, blank lines skipped), the last `last`
+// of them when last > 0, at most cap. Returns the count, or -1 when the file cannot be read.
+// Names longer than BENCH_NAME_LEN - 1 are cut.
+static inline int bench_read_names(char (*names)[BENCH_NAME_LEN], int cap, const char *path, int last) {
+    FILE *f = fopen(path, "r");
+    if (!f) return -1;
+    int n = 0;
+    char line[BENCH_NAME_LEN];
+    while (fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        if (line[0]) n++;
+    }
+    rewind(f);
+    int first = last > 0 && last < n ? n - last : 0, i = 0, m = 0;
+    while (m < cap && fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = '\0';
+        if (!line[0]) continue;
+        if (i++ >= first) memcpy(names[m++], line, sizeof line);
+    }
+    fclose(f);
+    return m;
 }
 
 #endif

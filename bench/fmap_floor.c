@@ -33,29 +33,12 @@
 #define MAX_K 8
 
 typedef struct Shape {
-    char name[128];
+    char name[BENCH_NAME_LEN];
     Mesh mesh;
     Operators ops;  // spectrum at K
     int *gt, n_gt;  // (n_gt) 0-based ids from the .vts
     FmapGeoTable geo;
 } Shape;
-
-// Names of the list file, the last `last` of them when last > 0. Returns the count or -1.
-static int read_names(char names[][128], const char *path, int last) {
-    FILE *f = fopen(path, "r");
-    if (!f) return -1;
-    static char all[1024][128];
-    int n = 0;
-    char line[128];
-    while (n < 1024 && fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\r\n")] = '\0';
-        if (line[0]) memcpy(all[n++], line, sizeof line);
-    }
-    fclose(f);
-    int first = last > 0 && last < n ? n - last : 0, m = 0;
-    for (int i = first; i < n && m < MAX_SHAPES; i++) memcpy(names[m++], all[i], 128);
-    return m;
-}
 
 static int parse_ks(int *ks, const char *s) {
     int n = 0;
@@ -100,9 +83,9 @@ int main(int argc, char **argv) {
     }
     char list[1200];
     snprintf(list, sizeof list, "%s/%s", data, val ? "train.txt" : "test.txt");
-    static char names[MAX_SHAPES][128];
+    static char names[MAX_SHAPES][BENCH_NAME_LEN];
     int last = val ? (strstr(data, "SMAL") ? 6 : 10) : 0;
-    int ns = read_names(names, list, last);
+    int ns = bench_read_names(names, MAX_SHAPES, list, last);
     if (ns < 2) {
         fprintf(stderr, "bench fmap_floor: %s: cannot read at least 2 shape names (set --data or DFM_DATA)\n", list);
         return 1;

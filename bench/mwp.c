@@ -24,6 +24,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "bench_util.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "fmap/axiomatic.h"
@@ -60,23 +61,6 @@ static double mean(const double *v, int n) {
     return n ? s / n : NAN;
 }
 
-// Names from a list file (one per line), the last `last` of them when last > 0.
-static int read_names(char names[][64], const char *path, int last) {
-    FILE *f = fopen(path, "r");
-    if (!f) return -1;
-    char all[256][64];
-    int n = 0;
-    char line[64];
-    while (n < 256 && fgets(line, sizeof line, f)) {
-        line[strcspn(line, "\r\n")] = '\0';
-        if (line[0]) memcpy(all[n++], line, sizeof line);
-    }
-    fclose(f);
-    int first = last > 0 && last < n ? n - last : 0, m = 0;
-    for (int i = first; i < n && m < MAX_SHAPES; i++) memcpy(names[m++], all[i], 64);
-    return m;
-}
-
 typedef struct Variant {
     char name[48];
     MwpParams p;
@@ -87,9 +71,9 @@ typedef struct Variant {
 // One dataset: returns the number of pairs evaluated (0 on error) and appends its keys to line.
 static int run_dataset(const char *data, const char *set, int val, Variant *var, int nvar, int k0, int k1,
                        int max_pairs, int quiet, char *line, size_t line_cap) {
-    char path[4096], names[MAX_SHAPES][64];
+    char path[4096], names[MAX_SHAPES][BENCH_NAME_LEN];
     snprintf(path, sizeof path, "%s/%s/%s", data, set, val ? "train.txt" : "test.txt");
-    int ns = read_names(names, path, val ? (!strcmp(set, "FAUST_r") ? 10 : 6) : 0);
+    int ns = bench_read_names(names, MAX_SHAPES, path, val ? (!strcmp(set, "FAUST_r") ? 10 : 6) : 0);
     if (ns < 2) {
         fprintf(stderr, "bench mwp: cannot read the shape list %s\n", path);
         return 0;
@@ -106,10 +90,12 @@ static int run_dataset(const char *data, const char *set, int val, Variant *var,
     int *vts[MAX_SHAPES], nvts[MAX_SHAPES];
     double mesh_ms = 0;
     for (int s = 0; s < ns; s++) {
-        snprintf(path, sizeof path, "%s/%s/off/%s.off", data, set, names[s]);
+        if (snprintf(path, sizeof path, "%s/%s/off/%s.off", data, set, names[s]) >= (int)sizeof path)
+            return fprintf(stderr, "bench mwp: %s: path too long\n", names[s]), 0;
         if (fmap_axiomatic_shape_load(&sh[s], path, &sp, &err)) return fprintf(stderr, "%s\n", err.msg), 0;
         mesh_ms += sh[s].ms_total;
-        snprintf(path, sizeof path, "%s/%s/corres/%s.vts", data, set, names[s]);
+        if (snprintf(path, sizeof path, "%s/%s/corres/%s.vts", data, set, names[s]) >= (int)sizeof path)
+            return fprintf(stderr, "bench mwp: %s: path too long\n", names[s]), 0;
         if (vts_read(path, sh[s].ops.nv, &vts[s], &nvts[s], &err)) return fprintf(stderr, "%s\n", err.msg), 0;
     }
     int npairs = ns * (ns - 1) / 2;
