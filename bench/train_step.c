@@ -104,7 +104,8 @@ int main(int argc, char **argv) {
     // The orientation term's operators: fixed per shape, computed once (as dfm train does).
     double *orient[2] = {NULL, NULL};
     if (loss_term_active(LOSS_ORIENT, cfg.loss.type == CFG_LOSS_SUPERVISED, cfg.loss.weight) &&
-        (pipeline_orientation_operators(&orient[0], &x, &err) || pipeline_orientation_operators(&orient[1], &y, &err))) {
+        (pipeline_orientation_operators(&orient[0], &x, cfg.loss.orient_wks, &err) ||
+         pipeline_orientation_operators(&orient[1], &y, cfg.loss.orient_wks, &err))) {
         fprintf(stderr, "%s\n", err.msg);
         return 1;
     }

@@ -41,6 +41,8 @@ loss:
   couple_samples: 1000
   w_orient: 0.1        # Σ_f ‖C O^x_f − O^y_f C‖² over 20 fixed WKS orientation operators (unit norm):
                        # the unsupervised terms cannot tell a map from its mirror image; this can
+  orient_wks: strided  # the descriptors as this model was trained: rows of model.k_eig entries read
+                       # with a stride of fmap.k (the default first_k reads the first fmap.k eigenpairs)
 optim:
   type: adam
   lr: 1.0e-3

@@ -34,6 +34,8 @@ loss:
   tau: 0.07
   couple_samples: 1000
   w_orient: 0.1
+  orient_wks: strided  # the descriptors as this model was trained: rows of model.k_eig entries read
+                       # with a stride of fmap.k (the default first_k reads the first fmap.k eigenpairs)
 optim:
   type: adam
   lr: 1.0e-3

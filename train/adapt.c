@@ -34,8 +34,8 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
     double *ox = NULL, *oy = NULL;
     int rc = 0;
     if (loss_term_active(LOSS_ORIENT, false, cfg->loss.weight)) {  // (adapt_check: unsupervised)
-        rc = pipeline_orientation_operators(&ox, &xa, err);
-        if (!rc) rc = pipeline_orientation_operators(&oy, &ya, err);
+        rc = pipeline_orientation_operators(&ox, &xa, cfg->loss.orient_wks, err);
+        if (!rc) rc = pipeline_orientation_operators(&oy, &ya, cfg->loss.orient_wks, err);
         xa.orient = ox, ya.orient = oy;
         xa.n_orient = ya.n_orient = PIPELINE_N_ORIENT;
     }

@@ -358,7 +358,7 @@ int cmd_train(int argc, char **argv) {
             int i = ds.train[t];
             ShapeData tmp, *sd = kept ? &kept[i] : &tmp;
             if (!kept && pipeline_shape_prepare(&tmp, &ds, i, &cfg, &prov, &cache, &err)) goto done;
-            int orc = pipeline_orientation_operators(&orient[i], sd, &err);
+            int orc = pipeline_orientation_operators(&orient[i], sd, cfg.loss.orient_wks, &err);
             if (!kept) pipeline_shape_release(&tmp, &prov);
             if (orc) goto done;
         }

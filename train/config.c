@@ -42,6 +42,7 @@ static const char *const MASK_NAMES[] = {"laplacian", "resolvent"};
 static const char *const LOSS_NAMES[] = {"unsupervised", "supervised"};
 static const char *const LAYER_NAMES[] = {"geomfmaps", "wtfm"};
 static const char *const POINTMAP_NAMES[] = {"fmap", "features"};
+static const char *const ORIENT_WKS_NAMES[] = {"first_k", "strided"};
 static const char *const WTFM_SOLVE_NAMES[] = {"paper", "lstsq"};
 static const char *const OPTIM_NAMES[] = {"adam", "adamw"};
 static const char *const SCHED_NAMES[] = {"constant", "step", "cosine"};
@@ -92,6 +93,8 @@ static const Field BASE_FIELDS[] = {
     TERM_NUM("sub_pre", K_REAL, loss.sub_pre, 0, 1, "desc"),
     TERM_NUM("tau", K_REAL, loss.tau, 1e-4, 100, "couple"),
     TERM_NUM("couple_samples", K_INT, loss.couple_samples, 0, 1000000, "couple"),
+    {.section = "loss", .key = "orient_wks", .kind = K_ENUM, .offset = OFF(loss.orient_wks), .names = ORIENT_WKS_NAMES,
+     .n_names = 2, .term = "orient", .quiet_default = true},
     TERM_NUM("sinkhorn_eps", K_REAL, loss.sinkhorn_eps, 1e-6, 100, "sinkhorn"),
     TERM_NUM("sinkhorn_iters", K_INT, loss.sinkhorn_iters, 0, 10000, "sinkhorn"),
     TERM_NUM("sinkhorn_samples", K_INT, loss.sinkhorn_samples, 0, 1000000, "sinkhorn"),

@@ -15,7 +15,7 @@
 //   fmap:   k, mu, mask, both_directions, layer, wtfm_scales, wtfm_solve
 //   loss:   type, then per term of LOSS_TERMS (loss_terms.h) its weight and parameters:
 //           w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples, w_orient,
-//           w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples
+//           orient_wks, w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
 //   train:  steps, epochs, batch, checkpoint_every, seed, threads, log_every, out_dir, augment,
 //           augment_axis
@@ -41,6 +41,12 @@ typedef enum CfgLayer { CFG_LAYER_GEOMFMAPS, CFG_LAYER_WTFM } CfgLayer;
 // Where the point map of a pair comes from: the functional map (nearest neighbours in the
 // spectral embedding, pointmap.h) or the features themselves (cosine nearest neighbours).
 typedef enum CfgPointmap { CFG_POINTMAP_FMAP, CFG_POINTMAP_FEATURES } CfgPointmap;
+// Which eigenvector entries the orientation term's fixed WKS descriptors read (loss.orient_wks):
+// the first fmap.k eigenpairs (first_k, the default), or `strided`: rows read with a stride of
+// fmap.k although they hold model.k_eig entries, the bug configs/faust_r_unsupervised.yaml and
+// configs/smal_r_unsupervised.yaml were trained with (kept so they still reproduce; the same
+// when model.k_eig = fmap.k).
+typedef enum CfgOrientWks { CFG_ORIENT_WKS_FIRST_K, CFG_ORIENT_WKS_STRIDED } CfgOrientWks;
 typedef enum CfgWtfmSolve { CFG_WTFM_SOLVE_PAPER, CFG_WTFM_SOLVE_LSTSQ } CfgWtfmSolve;
 typedef enum CfgAxis { CFG_AXIS_ANY, CFG_AXIS_X, CFG_AXIS_Y, CFG_AXIS_Z } CfgAxis;
 typedef enum CfgLoss { CFG_LOSS_UNSUPERVISED, CFG_LOSS_SUPERVISED } CfgLoss;
@@ -85,6 +91,7 @@ typedef struct DfmConfig {
         double sinkhorn_eps;   // sinkhorn: entropic temperature relative to the mean squared distance (0.02)
         int sinkhorn_iters;    // sinkhorn: Sinkhorn iterations (10)
         int sinkhorn_samples;  // sinkhorn: vertices sampled per shape per step (500; 0 = all, n_x·n_y memory)
+        int orient_wks;        // orient: CfgOrientWks, the descriptors' eigenvector entries (first_k)
     } loss;
     struct {
         int type;  // CfgOptim

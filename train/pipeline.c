@@ -102,18 +102,24 @@ int pipeline_shape_prepare(ShapeData *sd, const Dataset *ds, int i, const DfmCon
     return rc;
 }
 
-int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, DfmError *err) {
+int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, int orient_wks, DfmError *err) {
     *ops_out = NULL;
-    int V = sd->ops.nv, k = sd->k, p = PIPELINE_N_ORIENT;
+    int V = sd->ops.nv, k = sd->k, K = sd->ops.k, p = PIPELINE_N_ORIENT;
     double *descr = malloc(sizeof(double) * (size_t)V * p);
     double *ops = malloc(sizeof(double) * (size_t)p * k * k);
-    int rc = (!descr || !ops) ? dfm_error_set(err, "shape '%s': out of memory", sd->shape->name) : 0;
-    // FIXME(issue): geom_wks reads evecs as (V, k) rows, but sd->ops.evecs has rows of
-    // sd->ops.k ≥ k entries, so for k < model.k_eig these are not the WKS of the first k
-    // eigenpairs. Kept as it is: the shipped unsupervised model was trained with it.
-    if (!rc && geom_wks_subsampled(descr, sd->ops.evals, sd->ops.evecs, V, k, GEOM_WKS_PYFM_ENERGIES,
-                                   GEOM_WKS_PYFM_STEP, err) != p)
+    // geom_wks reads evecs as (V, k) rows; sd->ops.evecs has rows of K ≥ k entries. first_k
+    // copies the first k columns; strided hands the rows over as they are (the old reading).
+    double *evecs_k = NULL;  // (V, k) with first_k and K > k
+    if (orient_wks == CFG_ORIENT_WKS_FIRST_K && K > k) evecs_k = malloc(sizeof(double) * (size_t)V * k);
+    int rc = (!descr || !ops || (orient_wks == CFG_ORIENT_WKS_FIRST_K && K > k && !evecs_k))
+                 ? dfm_error_set(err, "shape '%s': out of memory", sd->shape->name)
+                 : 0;
+    if (!rc && evecs_k)
+        for (int v = 0; v < V; v++) memcpy(evecs_k + (size_t)v * k, sd->ops.evecs + (size_t)v * K, sizeof(double) * k);
+    if (!rc && geom_wks_subsampled(descr, sd->ops.evals, evecs_k ? evecs_k : sd->ops.evecs, V, k,
+                                   GEOM_WKS_PYFM_ENERGIES, GEOM_WKS_PYFM_STEP, err) != p)
         rc = -1;
+    free(evecs_k);
     if (!rc) {
         for (int c = 0; c < p; c++) {
             double ss = 0;

@@ -69,13 +69,14 @@ void pipeline_shape_release(ShapeData *sd, const OpsProvider *prov);
 // The orientation operators of a prepared shape for the loss.w_orient term: O_f =
 // Φᵀ M ⟨n × ∇f, ∇ ·⟩ Φ (fmap_orientation_operators, axiomatic.h) of PIPELINE_N_ORIENT fixed
 // WKS descriptors (pyFM's set, geom_wks_subsampled: every 5th of 100 energies, over the first
-// fmap.k eigenpairs; each scaled to unit mass-weighted L2 norm), made exactly antisymmetric and
+// fmap.k eigenpairs, or as loss.orient_wks says (CfgOrientWks); each scaled to unit mass-weighted
+// L2 norm), made exactly antisymmetric and
 // scaled to unit Frobenius norm. They
 // change sign under an orientation-reversing (mirror) map, so Σ_f ‖C O^x_f − O^y_f C‖² is
 // small for a map that keeps left and right and large for a flipped one (Ren et al. 2018).
 // Outputs: *ops_out malloc'd (PIPELINE_N_ORIENT, k, k). Returns 0 or -1 with err.
 #define PIPELINE_N_ORIENT (GEOM_WKS_PYFM_ENERGIES / GEOM_WKS_PYFM_STEP)
-int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, DfmError *err);
+int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, int orient_wks, DfmError *err);
 
 // The spectral basis view used by point maps and ZoomOut.
 FmapBasis pipeline_basis(const ShapeData *sd);

@@ -182,7 +182,8 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
     // The orientation term rides along at a small weight (it must run, be finite and repeat).
     cfg.loss.weight[LOSS_ORIENT] = 1e-6;
     double *ox, *oy;
-    if (pipeline_orientation_operators(&ox, &x, &err) || pipeline_orientation_operators(&oy, &y, &err))
+    if (pipeline_orientation_operators(&ox, &x, cfg.loss.orient_wks, &err) ||
+        pipeline_orientation_operators(&oy, &y, cfg.loss.orient_wks, &err))
         fail_msg("%s", err.msg);
     for (int f = 0; f < PIPELINE_N_ORIENT; f++)  // exactly antisymmetric, not zero
         for (int i = 0; i < cfg.fmap.k; i++) {
@@ -406,8 +407,66 @@ static void test_sinkhorn_training(void **state) {
     assert_int_equal(system(cmd), 0);
 }
 
+// loss.orient_wks: first_k must give the operators of a shape whose basis holds exactly the
+// first fmap.k eigenpairs (its rows copied out, so nothing else can be read), and `strided`
+// (the old reading of model.k_eig-long rows with a stride of fmap.k) must differ from it,
+// and equal it when model.k_eig = fmap.k.
+static void test_orientation_rows(void **state) {
+    (void)state;
+    char dir[128], cache[160];
+    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_orient_%d", (int)getpid());
+    snprintf(cache, sizeof cache, "%s/cache", dir);
+    DemoDataOptions opt = demo_data_default_options();
+    opt.n_shapes = 3;
+    opt.n_train = 2;
+    DfmError err = {0};
+    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    DfmConfig cfg;
+    config_defaults(&cfg);
+    assert_int_equal(cfg.loss.orient_wks, CFG_ORIENT_WKS_FIRST_K);
+    cfg.model.k_eig = 40, cfg.fmap.k = 20;
+    Dataset ds;
+    OpsProviderCtx pctx;
+    OpsProvider prov;
+    ShapeData x, y;
+    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
+    int V = x.ops.nv, K = x.ops.k, k = x.k, n = PIPELINE_N_ORIENT * k * k;
+    assert_int_equal(K, 40);
+    assert_int_equal(k, 20);
+    ShapeData xk = x;  // the same shape with only the first k eigenvectors (borrowed, never released)
+    double *evk = malloc(sizeof(double) * (size_t)V * k);
+    for (int v = 0; v < V; v++) memcpy(evk + (size_t)v * k, x.ops.evecs + (size_t)v * K, sizeof(double) * k);
+    xk.ops.evecs = evk, xk.ops.k = k;
+    double *first = NULL, *ref = NULL, *ref_strided = NULL, *strided = NULL;
+    if (pipeline_orientation_operators(&first, &x, CFG_ORIENT_WKS_FIRST_K, &err) ||
+        pipeline_orientation_operators(&ref, &xk, CFG_ORIENT_WKS_FIRST_K, &err) ||
+        pipeline_orientation_operators(&ref_strided, &xk, CFG_ORIENT_WKS_STRIDED, &err) ||
+        pipeline_orientation_operators(&strided, &x, CFG_ORIENT_WKS_STRIDED, &err))
+        fail_msg("%s", err.msg);
+    double d_ref = 0, d_strided = 0, norm = 0;
+    for (int i = 0; i < n; i++) {
+        d_ref = fmax(d_ref, fabs(first[i] - ref[i]));
+        d_strided = fmax(d_strided, fabs(first[i] - strided[i]));
+        norm = fmax(norm, fabs(ref[i]));
+        assert_true(ref[i] == ref_strided[i]);  // k_eig = fmap.k: the two readings agree
+    }
+    print_message("orientation operators: first_k vs a k-column basis %.3g, vs strided %.3g (max entry %.3g)\n", d_ref,
+                  d_strided, norm);
+    assert_true(norm > 1e-3);
+    assert_true(d_ref <= 1e-12 * norm);
+    assert_true(d_strided > 1e-2 * norm);
+    free(first), free(ref), free(ref_strided), free(strided), free(evk);
+    pipeline_shape_release(&x, &prov);
+    pipeline_shape_release(&y, &prov);
+    dataset_free(&ds, &prov);
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {cmocka_unit_test(test_directions), cmocka_unit_test(test_coupling_training),
-                                       cmocka_unit_test(test_step_cache_exact), cmocka_unit_test(test_sinkhorn_training)};
+                                       cmocka_unit_test(test_step_cache_exact), cmocka_unit_test(test_sinkhorn_training),
+                                       cmocka_unit_test(test_orientation_rows)};
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
