@@ -9,6 +9,7 @@
 #  - a supervised checkpoint, --adapt without --model and bad values are refused with exit 2.
 set -euo pipefail
 DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
+SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
 T=$(mktemp -d /tmp/dfm_adapt.XXXXXX)
 trap 'rm -rf "$T"' EXIT
 cd "$T"
@@ -16,19 +17,9 @@ export OMP_NUM_THREADS=1 DFM_CACHE="$T/cache"
 fail() { echo "FAIL: $*"; exit 1; }
 
 "$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-cat > "$T/cfg.yaml" <<CFG
-data:
-  dir: $T/data
-model:
-  width: 16
-  n_blocks: 2
-  mlp_hidden: 16
-  out_features: 16
-  k_eig: 24
-  input: wks
-  n_descr: 16
-fmap:
-  k: 10
+. "$SRC/tests/train/tiny_config.sh"
+tiny_config "$T/cfg.yaml" "$T/data" wks "n_descr: 16"
+cat >> "$T/cfg.yaml" <<CFG
 loss:
   type: unsupervised
   w_couple: 1.0

@@ -31,19 +31,9 @@ MPIRUN=(env "${MPI_ENV[@]}" mpirun --oversubscribe -np 2 --mca btl self,vader --
 STEPS=8
 [ -n "${DFM_SANITIZER:-}" ] && STEPS=4
 "$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-cat > "$T/cfg.yaml" <<CFG
-data:
-  dir: $T/data
-model:
-  width: 16
-  n_blocks: 2
-  mlp_hidden: 16
-  dropout: 0.5
-  out_features: 16
-  k_eig: 24
-  input: xyz
-fmap:
-  k: 10
+. "$SRC/tests/train/tiny_config.sh"
+tiny_config "$T/cfg.yaml" "$T/data" xyz
+cat >> "$T/cfg.yaml" <<CFG
 loss:
   type: unsupervised
   w_pre: 1.0e+3
