@@ -150,6 +150,7 @@ int cmd_eval(int argc, char **argv) {
     int n_render = 0;
     AdaptParams adapt = {0, 0};
     int pointmap = -1;  // --pointmap; -1: the checkpoint's eval.pointmap
+    int fmap_k = 0;     // --fmap-k; 0: the checkpoint's (eval.fmap_k, else fmap.k)
     VizPairImageOptions vopt = viz_pair_image_defaults();
     const CliOption options[] = {
         {"data", 0, CLI_STRING, &data, "DIR",
@@ -173,6 +174,10 @@ int cmd_eval(int argc, char **argv) {
          "in the spectral embedding) or from the features (cosine nearest neighbours, as\n"
          "ULRSSM); with ZoomOut, its starting map (default: the checkpoint's eval.pointmap)",
          .call = cli_pointmap_option, .what = "fmap or features"},
+        {"fmap-k", 0, CLI_INT, &fmap_k, "K",
+         "solve the functional map at K x K from the same features (2 <= K <= model.k_eig;\n"
+         "default: the checkpoint's eval.fmap_k, else its fmap.k)",
+         .lo = 2, .hi = 1024, .what = "a map size in [2, 1024]"},
         {"adapt", 0, CLI_INT, &adapt.steps, "N",
          "fine-tune a copy of the network on each pair for N steps of the model's\n"
          "unsupervised loss before its map is taken (test-time adaptation; the weights are\n"
@@ -199,7 +204,7 @@ int cmd_eval(int argc, char **argv) {
     const CliCommand cmd = {
         .name = "eval",
         .synopsis = "CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG] [--zoomout K0:K1]\n"
-                    "                [--pointmap FROM] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
+                    "                [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
                     "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]",
         .about = "Evaluates a checkpoint on pairs of shapes: for each pair both shapes' features from the\n"
                  "trained network, the FM layer, the point map src -> tgt, optional ZoomOut, and the mean\n"
@@ -226,6 +231,11 @@ int cmd_eval(int argc, char **argv) {
         return 1;
     }
     if (pointmap >= 0) model.cfg.eval.pointmap = pointmap;
+    if (fmap_k > 0 && pipeline_model_set_fmap_k(&model, fmap_k, &err)) {
+        fprintf(stderr, "dfm eval: %s\n", err.msg);
+        pipeline_model_free(&model);
+        return 2;
+    }
     const DfmConfig cfg = model.cfg;
     const bool from_features = cfg.eval.pointmap == CFG_POINTMAP_FEATURES;
     // The config that defines the validation split (--val: the checkpoint's).

@@ -104,6 +104,10 @@ int cmd_match(int argc, char **argv) {
          "with --model, FROM fmap or features: the point map from the functional map or\n"
          "from the features (cosine nearest neighbours); default the checkpoint's eval.pointmap",
          .call = cli_pointmap_option, .what = "fmap or features"},
+        {"fmap-k", 0, CLI_INT, &a.fmap_k, "K",
+         "with --model: solve the model's functional map at K x K from the same features\n"
+         "(2 <= K <= model.k_eig; default the checkpoint's eval.fmap_k, else its fmap.k)",
+         .lo = 2, .hi = 1024, .what = "a map size in [2, 1024]"},
         {"adapt", 0, CLI_INT, &a.adapt.steps, "N",
          "with --model: fine-tune a copy of the network on this pair for N steps of the\n"
          "model's unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)",
@@ -172,7 +176,7 @@ int cmd_match(int argc, char **argv) {
     };
     const CliCommand cmd = {
         .name = "match",
-        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
                     "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
                     "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
                     "                 [-v] --out MAP",
@@ -199,8 +203,8 @@ int cmd_match(int argc, char **argv) {
     const char *gt_src = gt[0], *gt_tgt = gt[1];
     a.src = pos[0];
     a.tgt = pos[1];
-    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.pointmap >= 0)) {
-        fprintf(stderr, "dfm match: --adapt, --adapt-lr and --pointmap are options of a trained network: they go with "
+    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.pointmap >= 0 || a.fmap_k > 0)) {
+        fprintf(stderr, "dfm match: --adapt, --adapt-lr, --pointmap and --fmap-k are options of a trained network: they go with "
                         "--model CKPT\n");
         return 2;
     }

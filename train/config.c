@@ -122,6 +122,7 @@ static const Field BASE_FIELDS[] = {
     QUIET_ENUM("eval", "pointmap", eval.pointmap, POINTMAP_NAMES),
     QUIET_NUM("eval", "every", K_INT, eval.every, 0, 1e9),
     QUIET_NUM("eval", "val_pairs", K_INT, eval.val_pairs, 0, 1e9),
+    QUIET_NUM("eval", "fmap_k", K_INT, eval.fmap_k, 0, 1024),
 };
 static const char *const SECTIONS[] = {"data", "model", "fmap", "loss", "optim", "train", "eval"};
 #define N_SECTIONS (int)(sizeof SECTIONS / sizeof SECTIONS[0])
@@ -688,6 +689,9 @@ int config_validate(const DfmConfig *c, const char *name, DfmError *err) {
     if (c->fmap.k > c->model.k_eig)
         return dfm_error_set(err, "config %s: fmap.k = %d is larger than model.k_eig = %d (the eigenpairs computed); "
                                   "lower fmap.k or raise model.k_eig", name, c->fmap.k, c->model.k_eig);
+    if (c->eval.fmap_k == 1 || c->eval.fmap_k > c->model.k_eig)
+        return dfm_error_set(err, "config %s: eval.fmap_k = %d: the map at inference needs 2 <= k <= model.k_eig = %d "
+                                  "(or 0: fmap.k)", name, c->eval.fmap_k, c->model.k_eig);
     if (c->eval.zoomout_k1 > c->model.k_eig)
         return dfm_error_set(err, "config %s: eval.zoomout = %d:%d needs %d eigenpairs but model.k_eig = %d", name,
                              c->eval.zoomout_k0, c->eval.zoomout_k1, c->eval.zoomout_k1, c->model.k_eig);

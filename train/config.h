@@ -122,6 +122,9 @@ typedef struct DfmConfig {
                          // pairs; also at the last step); 0 = none
         int val_pairs;   // validation pairs: all i < j of the validation shapes (0), or this many of
                          // them drawn with train.seed
+        int fmap_k;      // the functional map's size at inference (dfm eval, dfm match --model, the
+                         // validation of dfm train): the FM layer solved at this k from the same
+                         // features; 0 = fmap.k (pipeline_inference_config)
     } eval;
 } DfmConfig;
 

@@ -109,6 +109,7 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
         pm = &m->model;
     }
     if (a->pointmap >= 0) pm->cfg.eval.pointmap = a->pointmap;
+    if (a->fmap_k > 0 && pipeline_model_set_fmap_k(pm, a->fmap_k, err)) return 2;
     const DfmConfig *cfg = &pm->cfg;
     const bool from_features = cfg->eval.pointmap == CFG_POINTMAP_FEATURES;
     int k0 = cfg->eval.zoomout_k0, k1 = cfg->eval.zoomout_k1;

@@ -30,7 +30,7 @@ typedef struct MatchArgs {
     bool one_file;          // src and tgt are the same file (or the same mesh): prepared once
     const char *model;      // checkpoint, or NULL: axiomatic (unless open_model is set)
     PipelineModel *open_model;  // a model opened by the caller (not owned; pointmap >= 0 sets its
-                                // eval.pointmap), or NULL
+                                // eval.pointmap, fmap_k > 0 its fmap.k), or NULL
     int k, k0, k1, step, n_samples;  // k, k0, k1: -1 = not given
     bool zoom_none;         // --zoomout none
     bool verbose;           // -v
@@ -43,6 +43,7 @@ typedef struct MatchArgs {
     bool want_fmap;         // --fmap-out given: fill Matched.c
     AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
     int pointmap;           // --pointmap (with --model); -1: the checkpoint's eval.pointmap
+    int fmap_k;             // --fmap-k (with --model): the map's size; 0: the checkpoint's (eval.fmap_k, else fmap.k)
 } MatchArgs;
 
 // The defaults of dfm match: no model, k = k0 = k1 = -1 (not given), step 5, the axiomatic

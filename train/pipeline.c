@@ -368,12 +368,29 @@ int pipeline_model_open(PipelineModel *m, const char *ckpt, DfmError *err) {
     int rc = config_load_string(&m->cfg, yaml, strlen(yaml), ckpt, &e);
     free(yaml);
     if (rc) return dfm_error_set(err, "the config stored in the checkpoint: %s", e.msg);
+    if (pipeline_inference_config(&m->cfg, ckpt, err)) return -1;
     if (m->cfg.train.threads > 0) {
         omp_set_num_threads(m->cfg.train.threads);
         openblas_set_num_threads(m->cfg.train.threads);
     }
     if (diffusion_net_init(&m->net, pipeline_net_config(&m->cfg), pipeline_input_channels(&m->cfg), 0, err)) return -1;
     return checkpoint_load(ckpt, &m->net.params, NULL, NULL, err);
+}
+
+int pipeline_inference_config(DfmConfig *cfg, const char *name, DfmError *err) {
+    if (cfg->eval.fmap_k > 0) cfg->fmap.k = cfg->eval.fmap_k;
+    return config_validate(cfg, name, err);
+}
+
+int pipeline_model_set_fmap_k(PipelineModel *m, int k, DfmError *err) {
+    if (k < 2 || k > m->cfg.model.k_eig)
+        return dfm_error_set(err, "--fmap-k %d: the map's size must be in [2, model.k_eig = %d] (the eigenpairs the "
+                                  "model's operators have)", k, m->cfg.model.k_eig);
+    DfmConfig c = m->cfg;
+    c.fmap.k = k;
+    if (config_validate(&c, "(with --fmap-k)", err)) return -1;
+    m->cfg = c;
+    return 0;
 }
 
 void pipeline_model_free(PipelineModel *m) {

@@ -162,9 +162,21 @@ typedef struct PipelineModel {
 
 // Reads the checkpoint's config, builds the network and loads the weights. Sets the OpenMP
 // and OpenBLAS thread counts to the run's train.threads when it is set (features are
-// bit-exact per thread count only). Returns 0, or -1 with err naming the file (m is then
-// safe to free).
+// bit-exact per thread count only). m->cfg is the inference config (pipeline_inference_config).
+// Returns 0, or -1 with err naming the file (m is then safe to free).
 int pipeline_model_open(PipelineModel *m, const char *ckpt, DfmError *err);
+
+// The config a trained network is used with: fmap.k = eval.fmap_k when that is set. The FM
+// layer's C is a least-squares solve from the spectral descriptors A = Φ_kᵀ M F of features
+// that do not depend on k, so the same network gives a map of any size up to model.k_eig;
+// larger maps keep more detail (the floor of a point map read off C: bench/run fmap_floor).
+// Returns 0, or -1 with err (name: the config's name in the message) when the result is not a
+// valid config.
+int pipeline_inference_config(DfmConfig *cfg, const char *name, DfmError *err);
+
+// Solves the model's maps at k (dfm eval / match --fmap-k): 2 <= k <= model.k_eig. Returns 0 or
+// -1 with err.
+int pipeline_model_set_fmap_k(PipelineModel *m, int k, DfmError *err);
 void pipeline_model_free(PipelineModel *m);
 
 // The spectral descriptors A = Φ_kᵀ M F (fmap.k, model.out_features) of a prepared shape and,

@@ -26,7 +26,9 @@ void validation_free(Validation *v, const OpsProvider *prov) {
 int validation_init(Validation *v, Dataset *ds, const DfmConfig *cfg, const OpsProvider *prov, FILE *log,
                     DfmError *err) {
     memset(v, 0, sizeof *v);
-    v->cfg = cfg;
+    v->cfg = *cfg;
+    if (pipeline_inference_config(&v->cfg, "(validation)", err)) return -1;
+    cfg = &v->cfg;
     v->ds = ds;
     double t0 = dfm_now_ms();
     if (dataset_val_pairs(ds, cfg->eval.val_pairs, cfg->train.seed, &v->pairs, &v->n_pairs, err)) return -1;
@@ -68,7 +70,7 @@ int validation_init(Validation *v, Dataset *ds, const DfmConfig *cfg, const OpsP
 }
 
 int validation_run(Validation *v, Graph *g, DiffusionNet *net, double *mean_x100, DfmError *err) {
-    const DfmConfig *cfg = v->cfg;
+    const DfmConfig *cfg = &v->cfg;
     const Dataset *ds = v->ds;
     int k = cfg->fmap.k, P = cfg->model.out_features;
     // The forward clamps the diffusion times in place (diffusion_clamp_time): keep the

@@ -3,7 +3,8 @@
 // spectral descriptors in evaluation mode (no dropout), the FM layer C_tgt→src, the point map
 // src → tgt by nearest neighbours (pipeline_pair_pointmap), the geodesic error of each ground-
 // truth point, the pair means averaged in (target, source) order by fmap_eval_summarize. The
-// same checkpoint gives the same number under `dfm eval CHECKPOINT --val`.
+// same checkpoint gives the same number under `dfm eval CHECKPOINT --val` (both at eval.fmap_k
+// when the config sets it).
 //
 // Computed once (validation_init): the shapes' operators, inputs and bases (ShapeData) and
 // the geodesic table of each target shape from its ground-truth vertices, (distinct gt
@@ -21,7 +22,7 @@
 #include "train/pipeline.h"
 
 typedef struct Validation {
-    const DfmConfig *cfg;
+    DfmConfig cfg;       // the run's config as the network is used (pipeline_inference_config)
     const Dataset *ds;
     int *pairs;          // (n_pairs, 2) (src, tgt) shape indices
     int n_pairs;
