@@ -146,6 +146,29 @@ static int open_checked(StFile *f, const char *path, DfmError *err) {
 
 int checkpoint_open(StFile *f, const char *path, DfmError *err) { return open_checked(f, path, err); }
 
+int checkpoint_write_with_config(const char *src, const char *dst, const char *config_yaml, DfmError *err) {
+    StFile f;
+    if (open_checked(&f, src, err)) return -1;
+    StWriter w;
+    st_writer_init(&w);
+    bool had_config = false;
+    for (int i = 0; i < f.n_meta; i++) {
+        if (!strcmp(f.meta[i].key, ST_CHECKSUM_KEY)) continue;  // st_writer_write adds the new one
+        bool is_config = !strcmp(f.meta[i].key, "config");
+        had_config |= is_config;
+        st_writer_meta(&w, f.meta[i].key, is_config ? config_yaml : f.meta[i].value);
+    }
+    for (int i = 0; i < f.n_tensors; i++) {
+        const StTensor *t = &f.tensors[i];
+        st_writer_add(&w, t->name, t->dtype, t->ndim, t->shape, st_tensor_data(&f, t));
+    }
+    int rc = had_config ? st_writer_write(&w, dst, err)
+                        : dfm_error_set(err, "checkpoint %s: no stored config to replace", src);
+    st_writer_free(&w);
+    st_free(&f);
+    return rc;
+}
+
 int checkpoint_read_config(const char *path, char **yaml, DfmError *err) {
     *yaml = NULL;
     StFile f;

@@ -55,6 +55,12 @@ int checkpoint_load(const char *path, ParamSet *ps, Adam *opt, CheckpointInfo *i
 int checkpoint_load_parsed(const StFile *f, const char *path, ParamSet *ps, Adam *opt, CheckpointInfo *info,
                            DfmError *err);
 
+// A copy of the checkpoint src at dst with its stored config replaced by config_yaml: every
+// tensor and every other metadata entry byte for byte, in the same order (the file checksum
+// computed anew). dst may be src: written atomically (tmp + rename), src is read first.
+// Returns 0 or -1 with err naming the file.
+int checkpoint_write_with_config(const char *src, const char *dst, const char *config_yaml, DfmError *err);
+
 // Only the stored config (to build the model before loading it); *yaml malloc'd.
 int checkpoint_read_config(const char *path, char **yaml, DfmError *err);
 

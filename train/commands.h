@@ -10,4 +10,5 @@ int cmd_transfer(int argc, char **argv);
 int cmd_demo_data(int argc, char **argv);
 int cmd_perturb(int argc, char **argv);
 int cmd_inspect(int argc, char **argv);
+int cmd_set_eval(int argc, char **argv);
 #endif

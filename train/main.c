@@ -23,6 +23,7 @@ static const Command COMMANDS[] = {
     {"demo-data", cmd_demo_data, "write the procedural demo dataset (no download needed)"},
     {"perturb", cmd_perturb, "perturbed copies of a dataset (remeshed, decimated, noisy, shuffled) with ground truth"},
     {"inspect", cmd_inspect, "print a checkpoint's metadata, tensors and checksums (diff-able)"},
+    {"set-eval", cmd_set_eval, "set eval.* keys of a checkpoint's stored config (how it is used; weights unchanged)"},
 };
 #define N_COMMANDS (int)(sizeof COMMANDS / sizeof COMMANDS[0])
 
