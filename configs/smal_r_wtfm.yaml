@@ -8,6 +8,11 @@
 # shapes, 650 ordered pairs; 3000 steps, 4.6 epochs, best.safetensors chosen on validation);
 # validation: those 6 (15 pairs, every 250 steps); test: the 136 pairs of the 17 test shapes.
 # Paths are relative to the repository root.
+# At inference the shipped checkpoint solves its map at k = 80 (eval.fmap_k, set after training
+# with `dfm set-eval checkpoints/smal_r_wtfm.safetensors --set eval.fmap_k=80`; chosen on validation:
+# 4.488 against 4.730 at fmap.k = 50 and 4.605 at 128, on the 15 validation pairs;
+# README "The map's size at inference"). Not set here, so that retraining validates
+# and picks its best step exactly as the shipped run did.
 data:
   dir: ../shared/data/SMAL_r
   train_list: train.txt
