@@ -25,6 +25,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "train/cli_args.h"
 #include "autograd/ops.h"
 #include "bench/bench_util.h"
 #include "core/rng.h"
@@ -33,6 +34,7 @@
 
 #define MAX_SIZES 8
 #define BENCH_K 128
+#define BENCH_K_STR "128"  // BENCH_K in messages
 
 typedef struct RunResult {
     int ok;
@@ -132,33 +134,50 @@ static void run(RunResult *res, int V, int c_in, int record) {
     shape_ctx_free(&ctx);
 }
 
-int main(int argc, char **argv) {
-    int nvs[MAX_SIZES] = {163842, 998562}, n_sizes = 2, graph_max = 200000, c_in = 128, threads = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--nv") && i + 1 < argc) {
-            n_sizes = 0;
-            for (char *s = argv[++i]; *s && n_sizes < MAX_SIZES;) {
-                nvs[n_sizes++] = (int)strtol(s, &s, 10);
-                if (*s == ',') s++;
-            }
-        } else if (!strcmp(argv[i], "--graph-max") && i + 1 < argc) {
-            graph_max = atoi(argv[++i]);
-        } else if (!strcmp(argv[i], "--c-in") && i + 1 < argc) {
-            c_in = atoi(argv[++i]);
-        } else if (!strcmp(argv[i], "--threads") && i + 1 < argc) {
-            threads = atoi(argv[++i]);
-        } else {
-            fprintf(stderr, "usage: bench_diffusionnet_memory [--nv 163842,998562] [--graph-max NV] [--c-in C] "
-                            "[--threads T]\n");
-            return 2;
-        }
+typedef struct SizeList {
+    int nv[MAX_SIZES];
+    int n;
+} SizeList;
+
+// --nv V1,V2,...: each in (BENCH_K, 4000000], at most MAX_SIZES.
+static int size_list_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    SizeList *l = o->target;
+    l->n = 0;
+    for (const char *s = value; *s;) {
+        char *end;
+        long v = strtol(s, &end, 10);
+        if (end == s || v <= BENCH_K || v > 4000000 || l->n == MAX_SIZES || (*end && *end != ',')) return -1;
+        l->nv[l->n++] = (int)v;
+        s = *end ? end + 1 : end;
     }
-    for (int i = 0; i < n_sizes; i++)
-        if (nvs[i] <= BENCH_K || nvs[i] > 4000000 || c_in < 1 || c_in > 1024) {
-            fprintf(stderr, "bench diffusionnet_memory: --nv %d outside (%d, 4000000] or --c-in %d outside [1, 1024]\n",
-                    nvs[i], BENCH_K, c_in);
-            return 2;
-        }
+    return l->n ? 0 : -1;
+}
+
+int main(int argc, char **argv) {
+    SizeList sizes = {.nv = {163842, 998562}, .n = 2};
+    int graph_max = 200000, c_in = 128, threads = 0;
+    const CliOption options[] = {
+        {"nv", 0, CLI_CALL, &sizes, "V1,V2,...", "the vertex counts (default 163842,998562)", .call = size_list_option,
+         .what = "comma-separated vertex counts in (" BENCH_K_STR ", 4000000]"},
+        {"graph-max", 0, CLI_INT, &graph_max, "NV", "the training graph only up to NV vertices (default 200000)",
+         .lo = 0, .hi = 4000000},
+        {"c-in", 0, CLI_INT, &c_in, "C", "input channels (default 128)", .lo = 1, .hi = 1024},
+        {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default: all)", .lo = 0, .hi = 1024},
+    };
+    const CliCommand cmd = {
+        .name = "diffusionnet_memory",
+        .synopsis = "[--nv V1,V2,...] [--graph-max NV] [--c-in C] [--threads T]",
+        .about = "Memory and time of one DiffusionNet forward (inference, and the training graph) on large meshes.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 0,
+        .program = "bench/run",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    const int *nvs = sizes.nv, n_sizes = sizes.n;
     if (threads > 0) omp_set_num_threads(threads);
     printf("bench diffusionnet_memory: width 128, 4 blocks, K = %d, C_in = %d, %d threads, %zu-byte reals\n", BENCH_K,
            c_in, threads > 0 ? threads : omp_get_max_threads(), sizeof(real));

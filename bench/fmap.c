@@ -28,6 +28,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "train/cli_args.h"
 #include "autograd/graph.h"
 #include "autograd/ops.h"
 #include "autograd/params.h"
@@ -194,12 +195,24 @@ static double time_naive(const LayerData *ld, const double *dxy, const double *d
 
 int main(int argc, char **argv) {
     int reps = 101, use_torch = 1;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--reps") && i + 1 < argc) reps = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--no-torch")) use_torch = 0;
-        else return fprintf(stderr, "usage: bench_fmap [--reps N] [--no-torch]\n"), 2;
-    }
-    if (reps < 1) reps = 1;
+    bool no_torch = false;
+    const CliOption options[] = {
+        {"reps", 0, CLI_INT, &reps, "N", "the median of N repetitions (default 101)", .lo = 1, .hi = 1e6},
+        {"no-torch", 0, CLI_FLAG, &no_torch, NULL, "skip the PyTorch comparator", .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "fmap",
+        .synopsis = "[--reps N] [--no-torch]",
+        .about = "The functional-map layer and losses, forward and backward, against PyTorch.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 0,
+        .program = "bench/run",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    use_torch = !no_torch;
     const char *data = getenv("DFM_DATA");
     if (!data || !*data) data = "../shared/data";
     DfmError err;

@@ -21,6 +21,7 @@
 #include <string.h>
 
 #include "bench_util.h"
+#include "train/cli_args.h"
 #include "core/error.h"
 #include "fmap/eval.h"
 #include "fmap/fmap_gt.h"
@@ -50,37 +51,65 @@ static int parse_ks(int *ks, const char *s) {
         s = *end == ',' ? end + 1 : end;
         if (*end && *end != ',') return -1;
     }
-    return n;
+    return *s ? -1 : n;  // more than MAX_K sizes: refused, not cut
+}
+
+typedef struct KList {
+    int ks[MAX_K];
+    int n;
+} KList;
+
+static int k_list_option(const CliOption *o, const char *value, DfmError *err) {
+    KList *l = o->target;
+    l->n = parse_ks(l->ks, value);
+    (void)err;  // cli_parse's message: "--k needs <what> (got 'VALUE')"
+    return l->n <= 0 ? -1 : 0;
+}
+
+static int split_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    if (strcmp(value, "test") && strcmp(value, "val")) return -1;
+    *(bool *)o->target = !strcmp(value, "val");
+    return 0;
 }
 
 int main(int argc, char **argv) {
     const char *data_root = getenv("DFM_DATA");
     char data[1024];
     snprintf(data, sizeof data, "%s/FAUST_r", data_root && *data_root ? data_root : "../shared/data");
-    const char *split = "test", *k_arg = "30,50,80,128";
+    const char *data_arg = NULL;
+    bool val = false;
+    KList kl = {.ks = {30, 50, 80, 128}, .n = 4};
     int max_pairs = 0;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--data") && i + 1 < argc) snprintf(data, sizeof data, "%s", argv[++i]);
-        else if (!strcmp(argv[i], "--split") && i + 1 < argc) split = argv[++i];
-        else if (!strcmp(argv[i], "--k") && i + 1 < argc) k_arg = argv[++i];
-        else if (!strcmp(argv[i], "--max-pairs") && i + 1 < argc) max_pairs = atoi(argv[++i]);
-        else {
-            fprintf(stderr, "usage: bench_fmap_floor [--data DIR] [--split test|val] [--k K1,K2,...] [--max-pairs N]\n");
-            return 2;
-        }
-    }
-    int ks[MAX_K], nk = parse_ks(ks, k_arg);
-    if (nk <= 0) {
-        fprintf(stderr, "bench fmap_floor: --k needs a comma-separated list of integers in [2, 1000] (got '%s')\n", k_arg);
+    const CliOption options[] = {
+        {"data", 0, CLI_STRING, &data_arg, "DIR", "the dataset (default $DFM_DATA/FAUST_r, else ../shared/data/FAUST_r)",
+         .what = "a dataset directory"},
+        {"split", 0, CLI_CALL, &val, "SPLIT",
+         "test: all pairs i < j of the test list (default); val: of the validation shapes\n"
+         "(the last 10 of FAUST_r's train.txt, the last 6 of SMAL_r's)", .call = split_option, .what = "test or val"},
+        {"k", 0, CLI_CALL, &kl, "K1,K2,...", "the map sizes (default 30,50,80,128)", .call = k_list_option,
+         .what = "up to 8 comma-separated integers in [2, 1000]"},
+        {"max-pairs", 0, CLI_INT, &max_pairs, "N", "at most N pairs (default 0: all)", .lo = 0, .hi = 1e6},
+    };
+    const CliCommand cmd = {
+        .name = "fmap_floor",
+        .synopsis = "[--data DIR] [--split test|val] [--k K1,K2,...] [--max-pairs N]",
+        .about = "The floor of a point map read off a k x k functional map: the map of the ground-truth C.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 0,
+        .program = "bench/run",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    if (data_arg && snprintf(data, sizeof data, "%s", data_arg) >= (int)sizeof data) {
+        fprintf(stderr, "bench fmap_floor: --data: the path is longer than %zu bytes\n", sizeof data - 1);
         return 2;
     }
+    const int *ks = kl.ks, nk = kl.n;
     int K = 0;
     for (int i = 0; i < nk; i++) K = ks[i] > K ? ks[i] : K;
-    bool val = !strcmp(split, "val");
-    if (!val && strcmp(split, "test")) {
-        fprintf(stderr, "bench fmap_floor: --split is test or val (got '%s')\n", split);
-        return 2;
-    }
     char list[1200];
     snprintf(list, sizeof list, "%s/%s", data, val ? "train.txt" : "test.txt");
     static char names[MAX_SHAPES][BENCH_NAME_LEN];
@@ -163,7 +192,7 @@ int main(int argc, char **argv) {
         med[t] = bench_median(col, np);
     }
     printf("%s, %s pairs (%d), point map of the ground-truth functional map at k, mean geodesic error x100:\n", data,
-           split, np);
+           val ? "val" : "test", np);
     printf("  %-22s %8s %8s %8s\n", "map", "mean", "median", "ratio");
     for (int t = 0; t < nk; t++) printf("  C_gt, k = %-11d %8.3f %8.3f %8.2f\n", ks[t], mean[t], med[t], mean[t] / mean[nk]);
     printf("  %-22s %8.3f %8.3f %8.2f\n", "ground-truth vertex map", mean[nk], med[nk], 1.0);

@@ -19,6 +19,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "train/cli_args.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "geom/heat_geodesics.h"
@@ -84,20 +85,26 @@ static cholmod_sparse *system_matrix(const SparseD *L, double alpha, const doubl
 int main(int argc, char **argv) {
     const char *mesh_name = "tr_reg_080";
     int ns = -1, runs = 3, threads = 1, sphere = -1;
-    for (int a = 1; a < argc; a++) {
-        if (!strcmp(argv[a], "--mesh") && a + 1 < argc) mesh_name = argv[++a];
-        else if (!strcmp(argv[a], "--sphere") && a + 1 < argc) sphere = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--sources") && a + 1 < argc) ns = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--runs") && a + 1 < argc) runs = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--threads") && a + 1 < argc) threads = atoi(argv[++a]);
-        else {
-            fprintf(stderr, "usage: bench/run heat_geodesics [--mesh NAME | --sphere SUBDIV] [--sources N] [--runs R] "
-                            "[--threads T]\n");
-            return 2;
-        }
-    }
-    if (runs < 1) runs = 1;
-    if (threads < 1) threads = 1;
+    const CliOption options[] = {
+        {"mesh", 0, CLI_STRING, &mesh_name, "NAME", "the FAUST_r mesh (default tr_reg_080)", .what = "a mesh name"},
+        {"sphere", 0, CLI_INT, &sphere, "SUBDIV", "the unit icosphere of SUBDIV subdivisions instead (e.g. 4: V = 2562)",
+         .lo = 0, .hi = 8},
+        {"sources", 0, CLI_INT, &ns, "N", "this many sources (default: every vertex)", .lo = 1, .hi = 1e9},
+        {"runs", 0, CLI_INT, &runs, "R", "the median of R runs (default 3)", .lo = 1, .hi = 1000},
+        {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default 1)", .lo = 1, .hi = 1024},
+    };
+    const CliCommand cmd = {
+        .name = "heat_geodesics",
+        .synopsis = "[--mesh NAME | --sphere SUBDIV] [--sources N] [--runs R] [--threads T]",
+        .about = "Heat-method geodesics against CHOLMOD's own solves of the same two systems.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 0,
+        .program = "bench/run",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
     omp_set_num_threads(threads);
     const char *data = getenv("DFM_DATA");
     char path[4096];

@@ -19,6 +19,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "train/cli_args.h"
 #include "core/error.h"
 #include "core/npy.h"
 #include "core/timer.h"
@@ -50,24 +51,41 @@ static int write_col(const char *dir, const char *name, const double *x, int64_t
     return npy_write_f64(path, x, n, 1, err);
 }
 
+static int eigs_method_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;
+    if (strcmp(value, "auto") && strcmp(value, "arpack") && strcmp(value, "bands")) return -1;
+    *(const char **)o->target = value;
+    return 0;
+}
+
 int main(int argc, char **argv) {
     const char *mesh_name = "tr_reg_080", *method_name = "auto";
     int k = 128, runs = 7, scipy_runs = 5, use_scipy = 1;
     double tol = 1e-10;
-    for (int a = 1; a < argc; a++) {
-        if (!strcmp(argv[a], "--mesh") && a + 1 < argc) mesh_name = argv[++a];
-        else if (!strcmp(argv[a], "--k") && a + 1 < argc) k = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--runs") && a + 1 < argc) runs = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--scipy-runs") && a + 1 < argc) scipy_runs = atoi(argv[++a]);
-        else if (!strcmp(argv[a], "--tol") && a + 1 < argc) tol = atof(argv[++a]);
-        else if (!strcmp(argv[a], "--method") && a + 1 < argc) method_name = argv[++a];
-        else if (!strcmp(argv[a], "--no-scipy")) use_scipy = 0;
-        else {
-            fprintf(stderr, "bench operators: unknown argument '%s'\n", argv[a]);
-            return 2;
-        }
-    }
-    if (runs < 1) runs = 1;
+    bool no_scipy = false;
+    const CliOption options[] = {
+        {"mesh", 0, CLI_STRING, &mesh_name, "NAME", "the FAUST_r mesh (default tr_reg_080)", .what = "a mesh name"},
+        {"k", 0, CLI_INT, &k, "K", "eigenpairs (default 128)", .lo = 1, .hi = 1024},
+        {"runs", 0, CLI_INT, &runs, "R", "the median of R runs (default 7)", .lo = 1, .hi = 1000},
+        {"scipy-runs", 0, CLI_INT, &scipy_runs, "R", "runs of the SciPy comparator (default 5)", .lo = 1, .hi = 1000},
+        {"tol", 0, CLI_REAL, &tol, "TOL", "the eigensolver's tolerance (default 1e-10)", .lo = 0, .hi = 1, .open = true},
+        {"method", 0, CLI_CALL, &method_name, "M", "the eigensolver: auto (default), arpack or bands",
+         .call = eigs_method_option, .what = "auto, arpack or bands"},
+        {"no-scipy", 0, CLI_FLAG, &no_scipy, NULL, "skip the SciPy comparator", .what = NULL},
+    };
+    const CliCommand cmd = {
+        .name = "operators",
+        .synopsis = "[--mesh NAME] [--k K] [--runs R] [--scipy-runs R] [--tol TOL] [--method M] [--no-scipy]",
+        .about = "The operators of one FAUST_r mesh (eigenbasis, gradients), against SciPy's.",
+        .options = options,
+        .n_options = (int)(sizeof options / sizeof options[0]),
+        .max_pos = 0,
+        .program = "bench/run",
+    };
+    const char *pos[1];
+    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    if (prc != CLI_CONTINUE) return prc;
+    use_scipy = !no_scipy;
     GeomEigsOptions eopt;
     geom_eigs_default_options(&eopt);
     if (!strcmp(method_name, "arpack")) eopt.method = GEOM_EIGS_ARPACK;

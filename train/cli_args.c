@@ -67,13 +67,16 @@ static void describe_value(char *buf, size_t n, const CliOption *o) {
     }
 }
 
+static const char *cli_program(const CliCommand *cmd) { return cmd->program ? cmd->program : "dfm"; }
+
 int cli_usage_error(const CliCommand *cmd, const char *fmt, ...) {
     char msg[1024];
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    fprintf(stderr, "dfm %s: %s\nRun 'dfm %s --help' for the options.\n", cmd->name, msg, cmd->name);
+    fprintf(stderr, "%s %s: %s\nRun '%s %s --help' for the options.\n", cli_program(cmd), cmd->name, msg,
+            cli_program(cmd), cmd->name);
     return 2;
 }
 
@@ -155,7 +158,7 @@ static bool spelled_out(const char *token, const char *name) {
 int cli_parse(const CliCommand *cmd, int argc, char **argv, const char **pos, int *n_pos) {
     *n_pos = 0;
     if (cmd->n_options > CLI_MAX_OPTIONS) {
-        fprintf(stderr, "dfm %s: %d options, more than the parser's %d (raise CLI_MAX_OPTIONS)\n", cmd->name,
+        fprintf(stderr, "%s %s: %d options, more than the parser's %d (raise CLI_MAX_OPTIONS)\n", cli_program(cmd), cmd->name,
                 cmd->n_options, CLI_MAX_OPTIONS);
         return 2;
     }
@@ -252,7 +255,7 @@ static void print_indented(FILE *f, const char *text, int indent) {
 
 void cli_print_help(FILE *f, const CliCommand *cmd) {
     enum { COL = 24 };
-    fprintf(f, "usage: dfm %s %s\n", cmd->name, cmd->synopsis);
+    fprintf(f, "usage: %s %s %s\n", cli_program(cmd), cmd->name, cmd->synopsis);
     if (cmd->about) fprintf(f, "\n%s\n", cmd->about);
     fprintf(f, "\noptions:\n");
     for (int i = 0; i <= cmd->n_options; i++) {

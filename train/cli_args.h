@@ -66,6 +66,8 @@ typedef struct CliCommand {
     const char *notes;     // text printed after the options (may be NULL)
     int max_pos;           // at most this many positional arguments (-1: any number)
     const char *pos_names; // the positional arguments in messages, e.g. "SRC TGT"
+    const char *program;   // what runs the command, before its name in messages and usage
+                           // ("bench/run" for a benchmark); NULL: "dfm"
 } CliCommand;
 
 #define CLI_CONTINUE (-1)
