@@ -10,11 +10,6 @@
 # 2.058 / 2.690 / 2.416). Test (190 pairs): clean 2.200 (tr_reg_092 2.11, which fails with
 # faust_r_supervised_wtfm: 24.6), aniso 2.671, decimate 2.393, noise 2.247.
 # Paths are relative to the directory dfm runs in (the repository root).
-# At inference the shipped checkpoint solves its map at k = 128 (eval.fmap_k, set after training
-# with `dfm set-eval checkpoints/faust_r_supervised_wtfm_remesh.safetensors --set eval.fmap_k=128`; chosen on validation:
-# 2.220 against 2.347 at fmap.k = 50 and 2.285 at 80, on the 190 mixed validation pairs;
-# README "The map's size at inference"). Not set here, so that retraining validates
-# and picks its best step exactly as the shipped run did.
 data:
   dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh
   train_list: train.txt

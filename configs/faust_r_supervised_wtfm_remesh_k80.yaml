@@ -5,11 +5,6 @@
 # and 1.07 at k = 80 (bench/run fmap_floor), so at k = 50 the target of 2.0 left little room.
 # Chosen on the 190 validation pairs of tr_reg_070-079, original and anisotropic (README
 # "Results on FAUST_r"). Paths are relative to the repository root.
-# At inference the shipped checkpoint solves its map at k = 128 (eval.fmap_k, set after training
-# with `dfm set-eval checkpoints/faust_r_supervised_wtfm_remesh_k80.safetensors --set eval.fmap_k=128`; chosen on validation:
-# 2.038 against 2.080 at fmap.k = 80, on the 190 mixed validation pairs;
-# README "The map's size at inference"). Not set here, so that retraining validates
-# and picks its best step exactly as the shipped run did.
 data:
   dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh
   train_list: train.txt

@@ -19,11 +19,6 @@
 # this config with --set train.threads=1 (seed 1), best at step 2750 (validation 2.111, test 2.195;
 # the last step had collapsed to 10.6).
 # Paths are relative to the directory dfm runs in (the repository root).
-# At inference the shipped checkpoint solves its map at k = 128 (eval.fmap_k, set after training
-# with `dfm set-eval checkpoints/faust_r_wtfm.safetensors --set eval.fmap_k=128`; chosen on validation:
-# 1.735 against 2.111 at fmap.k = 50, on the 45 validation pairs;
-# README "The map's size at inference"). Not set here, so that retraining validates
-# and picks its best step exactly as the shipped run did.
 data:
   dir: ../shared/data/FAUST_r
   train_list: train.txt

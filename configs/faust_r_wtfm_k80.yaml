@@ -7,11 +7,6 @@
 # its floor. Chosen on validation (tr_reg_070-079, 45 pairs): see README "Results on FAUST_r".
 # Train tr_reg_000-069, test the 190 pairs of tr_reg_080-099. Paths are relative to the
 # repository root.
-# At inference the shipped checkpoint solves its map at k = 128 (eval.fmap_k, set after training
-# with `dfm set-eval checkpoints/faust_r_wtfm_k80.safetensors --set eval.fmap_k=128`; chosen on validation:
-# 1.714 against 1.803 at fmap.k = 80, on the 45 validation pairs;
-# README "The map's size at inference"). Not set here, so that retraining validates
-# and picks its best step exactly as the shipped run did.
 data:
   dir: ../shared/data/FAUST_r
   train_list: train.txt

@@ -14,11 +14,6 @@
 # Validation after step 1000: 2.59-2.65 to step 2500, then 2.71-2.83 (the later steps fit the
 # training triangulations; the cosine schedule did not prevent it).
 # Paths are relative to the directory dfm runs in (the repository root).
-# At inference the shipped checkpoint solves its map at k = 80 (eval.fmap_k, set after training
-# with `dfm set-eval checkpoints/faust_r_wtfm_remesh.safetensors --set eval.fmap_k=80`; chosen on validation:
-# 2.558 against 2.572 at fmap.k = 50 and 2.569 at 128, on the 190 mixed validation pairs;
-# README "The map's size at inference"). Not set here, so that retraining validates
-# and picks its best step exactly as the shipped run did.
 data:
   dir: runs/augdata/faust_r_remesh_mix   # made by tools/make_remesh_mix.sh
   train_list: train.txt
