@@ -9,6 +9,8 @@
 #     bash tools/make_remesh_mix.sh ../shared/data/SMAL_r runs/augdata/smal_r_species_mix
 # here without the remeshed copies (train_orig.txt), so it compares with
 # configs/smal_r_wtfm_remesh_species.yaml on the same validation pairs.
+# Shipped: checkpoints/smal_r_wtfm_species.safetensors = best.safetensors of this config (seed 1,
+# 1 thread), step 1000, validation 5.134 (at fmap.k 50; 5.304 at 80, 5.565 at 128); test 4.259.
 # Paths are relative to the repository root.
 data:
   dir: runs/augdata/smal_r_species_mix   # made by tools/make_remesh_mix.sh (VAL=..., above)
