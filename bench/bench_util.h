@@ -8,6 +8,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "train/cli_args.h"
+
 // qsort order of doubles, ascending.
 static inline int bench_cmp_double(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
@@ -26,6 +28,19 @@ static inline double bench_cpu_ms(void) {
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
+
+// The command line of a benchmark: options only, no positional arguments; messages and --help
+// say "bench/run NAME" (cli_args.h). Returns CLI_CONTINUE to run, else the exit code (0 after
+// --help, 2 after a usage error, its message printed).
+static inline int bench_parse_options(const char *name, const char *synopsis, const char *about,
+                                      const CliOption *options, int n_options, int argc, char **argv) {
+    const CliCommand cmd = {.name = name, .synopsis = synopsis, .about = about, .options = options,
+                            .n_options = n_options, .max_pos = 0, .program = "bench/run"};
+    const char *pos[1];
+    int n_pos;
+    return cli_parse(&cmd, argc, argv, pos, &n_pos);
+}
+#define BENCH_N_OPTIONS(table) (int)(sizeof(table) / sizeof(table)[0])
 
 enum { BENCH_NAME_LEN = 128 };  // a shape name in a dataset list, with its terminator
 

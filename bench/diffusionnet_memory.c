@@ -25,7 +25,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "train/cli_args.h"
+#include "bench_util.h"
 #include "autograd/ops.h"
 #include "bench/bench_util.h"
 #include "core/rng.h"
@@ -165,17 +165,9 @@ int main(int argc, char **argv) {
         {"c-in", 0, CLI_INT, &c_in, "C", "input channels (default 128)", .lo = 1, .hi = 1024},
         {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default: all)", .lo = 0, .hi = 1024},
     };
-    const CliCommand cmd = {
-        .name = "diffusionnet_memory",
-        .synopsis = "[--nv V1,V2,...] [--graph-max NV] [--c-in C] [--threads T]",
-        .about = "Memory and time of one DiffusionNet forward (inference, and the training graph) on large meshes.",
-        .options = options,
-        .n_options = (int)(sizeof options / sizeof options[0]),
-        .max_pos = 0,
-        .program = "bench/run",
-    };
-    const char *pos[1];
-    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    int prc = bench_parse_options("diffusionnet_memory", "[--nv V1,V2,...] [--graph-max NV] [--c-in C] [--threads T]",
+                                  "Memory and time of one DiffusionNet forward (inference, and the training graph) on large meshes.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
     if (prc != CLI_CONTINUE) return prc;
     const int *nvs = sizes.nv, n_sizes = sizes.n;
     if (threads > 0) omp_set_num_threads(threads);

@@ -28,7 +28,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "train/cli_args.h"
+#include "bench_util.h"
 #include "autograd/graph.h"
 #include "autograd/ops.h"
 #include "autograd/params.h"
@@ -200,17 +200,9 @@ int main(int argc, char **argv) {
         {"reps", 0, CLI_INT, &reps, "N", "the median of N repetitions (default 101)", .lo = 1, .hi = 1e6},
         {"no-torch", 0, CLI_FLAG, &no_torch, NULL, "skip the PyTorch comparator", .what = NULL},
     };
-    const CliCommand cmd = {
-        .name = "fmap",
-        .synopsis = "[--reps N] [--no-torch]",
-        .about = "The functional-map layer and losses, forward and backward, against PyTorch.",
-        .options = options,
-        .n_options = (int)(sizeof options / sizeof options[0]),
-        .max_pos = 0,
-        .program = "bench/run",
-    };
-    const char *pos[1];
-    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    int prc = bench_parse_options("fmap", "[--reps N] [--no-torch]",
+                                  "The functional-map layer and losses, forward and backward, against PyTorch.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
     if (prc != CLI_CONTINUE) return prc;
     use_torch = !no_torch;
     const char *data = getenv("DFM_DATA");

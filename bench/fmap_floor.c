@@ -21,7 +21,6 @@
 #include <string.h>
 
 #include "bench_util.h"
-#include "train/cli_args.h"
 #include "core/error.h"
 #include "fmap/eval.h"
 #include "fmap/fmap_gt.h"
@@ -91,17 +90,9 @@ int main(int argc, char **argv) {
          .what = "up to 8 comma-separated integers in [2, 1000]"},
         {"max-pairs", 0, CLI_INT, &max_pairs, "N", "at most N pairs (default 0: all)", .lo = 0, .hi = 1e6},
     };
-    const CliCommand cmd = {
-        .name = "fmap_floor",
-        .synopsis = "[--data DIR] [--split test|val] [--k K1,K2,...] [--max-pairs N]",
-        .about = "The floor of a point map read off a k x k functional map: the map of the ground-truth C.",
-        .options = options,
-        .n_options = (int)(sizeof options / sizeof options[0]),
-        .max_pos = 0,
-        .program = "bench/run",
-    };
-    const char *pos[1];
-    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    int prc = bench_parse_options("fmap_floor", "[--data DIR] [--split test|val] [--k K1,K2,...] [--max-pairs N]",
+                                  "The floor of a point map read off a k x k functional map: the map of the ground-truth C.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
     if (prc != CLI_CONTINUE) return prc;
     if (data_arg && snprintf(data, sizeof data, "%s", data_arg) >= (int)sizeof data) {
         fprintf(stderr, "bench fmap_floor: --data: the path is longer than %zu bytes\n", sizeof data - 1);

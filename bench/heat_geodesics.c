@@ -19,7 +19,7 @@
 #include <string.h>
 #include <time.h>
 
-#include "train/cli_args.h"
+#include "bench_util.h"
 #include "core/error.h"
 #include "core/timer.h"
 #include "geom/heat_geodesics.h"
@@ -93,17 +93,9 @@ int main(int argc, char **argv) {
         {"runs", 0, CLI_INT, &runs, "R", "the median of R runs (default 3)", .lo = 1, .hi = 1000},
         {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default 1)", .lo = 1, .hi = 1024},
     };
-    const CliCommand cmd = {
-        .name = "heat_geodesics",
-        .synopsis = "[--mesh NAME | --sphere SUBDIV] [--sources N] [--runs R] [--threads T]",
-        .about = "Heat-method geodesics against CHOLMOD's own solves of the same two systems.",
-        .options = options,
-        .n_options = (int)(sizeof options / sizeof options[0]),
-        .max_pos = 0,
-        .program = "bench/run",
-    };
-    const char *pos[1];
-    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    int prc = bench_parse_options("heat_geodesics", "[--mesh NAME | --sphere SUBDIV] [--sources N] [--runs R] [--threads T]",
+                                  "Heat-method geodesics against CHOLMOD's own solves of the same two systems.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
     if (prc != CLI_CONTINUE) return prc;
     omp_set_num_threads(threads);
     const char *data = getenv("DFM_DATA");

@@ -19,7 +19,7 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "train/cli_args.h"
+#include "bench_util.h"
 #include "core/error.h"
 #include "core/npy.h"
 #include "core/timer.h"
@@ -73,17 +73,9 @@ int main(int argc, char **argv) {
          .call = eigs_method_option, .what = "auto, arpack or bands"},
         {"no-scipy", 0, CLI_FLAG, &no_scipy, NULL, "skip the SciPy comparator", .what = NULL},
     };
-    const CliCommand cmd = {
-        .name = "operators",
-        .synopsis = "[--mesh NAME] [--k K] [--runs R] [--scipy-runs R] [--tol TOL] [--method M] [--no-scipy]",
-        .about = "The operators of one FAUST_r mesh (eigenbasis, gradients), against SciPy's.",
-        .options = options,
-        .n_options = (int)(sizeof options / sizeof options[0]),
-        .max_pos = 0,
-        .program = "bench/run",
-    };
-    const char *pos[1];
-    int n_pos, prc = cli_parse(&cmd, argc, argv, pos, &n_pos);
+    int prc = bench_parse_options("operators", "[--mesh NAME] [--k K] [--runs R] [--scipy-runs R] [--tol TOL] [--method M] [--no-scipy]",
+                                  "The operators of one FAUST_r mesh (eigenbasis, gradients), against SciPy's.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
     if (prc != CLI_CONTINUE) return prc;
     use_scipy = !no_scipy;
     GeomEigsOptions eopt;
