@@ -43,25 +43,30 @@
 enum {
     FMAP_NN_TREE_MIN_REFS = 20000,  // fmap_pointmap_from_C considers the tree from here on
                               // (below, the float GEMM brute force is as fast: 10k rows, equal)
-    FMAP_NN_TREE_LEAF = 32,   // rows per leaf at most (a multiple of 8)
-    FMAP_NN_TREE_FRAME = 32,  // principal directions the boxes are taken in (at most dim)
+    FMAP_NN_TREE_LEAF = 64,   // rows per leaf at most (a multiple of 8)
+    FMAP_NN_TREE_FRAME = 7,   // principal directions of each node's frame (at most dim)
+    FMAP_NN_TREE_W = 8,       // columns of a node's W: the frame (zero-padded to 7), the centre
 };
+
+// A node's bound data (the frame itself is in FmapNNTree.w).
+typedef struct FmapNNTreeNode {
+    double lo[FMAP_NN_TREE_W], hi[FMAP_NN_TREE_W];  // box of Uᵀ(r − centre) over the rows (padding: no gap)
+    double uc[FMAP_NN_TREE_W];                      // Uᵀ centre (padding 0)
+    double cn2, cn;                                 // ‖centre‖², ‖centre‖
+    double resid;  // ≥ max over the rows of ‖(r − centre) − U Uᵀ(r − centre)‖
+} FmapNNTreeNode;
 
 typedef struct FmapNNTree {
     int n, dim;       // reference rows, coordinates
-    int m;            // directions of the frame, min(dim, FMAP_NN_TREE_FRAME)
-    int m4;           // m rounded up to a multiple of 4 (the stride of the boxes)
     int n_nodes;
     int *order;       // (n) reference index of the row at each tree position
     int *pos;         // (n) tree position of each reference index (inverse of order)
     const double *ref;  // (n, dim) the reference rows, leading dimension ldr (borrowed)
     int ldr;
-    double *mean;     // (dim) centre of the frame
-    double *frame;    // (dim, m) orthonormal columns: the leading principal directions
     int *lo, *hi;     // (n_nodes) the node holds tree positions [lo, hi)
     int *left, *right;  // (n_nodes) children, -1 for a leaf (preorder: left = node + 1)
-    double *box;      // (n_nodes, 2, m4) per node: lowest, then highest frameᵀ(r − mean) (0-padded)
-    double *eps;      // (n_nodes) upper bound on ‖r − mean − frame frameᵀ(r − mean)‖ in the node
+    float *w;         // (n_nodes, dim, FMAP_NN_TREE_W) per node [U, 0, centre] in float: U (dim, ≤ 7) orthonormal
+    FmapNNTreeNode *nodes;  // (n_nodes)
     int *leaf;        // (n_nodes) slot of a leaf in lf, -1 for an inner node
     int *pos_leaf;    // (n) the leaf node holding each tree position
     int n_leaves;
