@@ -722,3 +722,14 @@ int fmap_nn_search_auto(int *nn, double *dist2, const double *query, int nq, int
     }
     return rc;
 }
+
+double fmap_nn_tree_node_bound2(const FmapNNTree *t, const double *q, int node) {
+    if (!t || node < 0 || node >= t->n_nodes) return NAN;
+    float *qf = malloc(sizeof(float) * (size_t)(t->dim + 1));
+    if (!qf) return NAN;
+    Query qq = {.qf = qf};
+    query_prepare(&qq, t, q);
+    const double b = node_bound2(t, &qq, node);
+    free(qf);
+    return b;
+}

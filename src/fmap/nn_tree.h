@@ -80,6 +80,11 @@ typedef struct FmapNNTree {
 int fmap_nn_tree_build(FmapNNTree *t, const double *ref, int nr, int ldr, int dim, DfmError *err);
 void fmap_nn_tree_free(FmapNNTree *t);
 
+// The squared lower bound a search prunes node `node` (0 ≤ node < t->n_nodes) with, for the
+// query q (t->dim coordinates, finite): never above (min over the node's rows of ‖q − r‖ +
+// 1e-9·(‖q‖ + 3 max‖r‖))², the slack the search adds (for tests). NAN for a bad node or no memory.
+double fmap_nn_tree_node_bound2(const FmapNNTree *t, const double *q, int node);
+
 // Work done by a search (for benchmarks and tests), summed over the queries.
 typedef struct FmapNNTreeStats {
     long long rows;   // exact row distances computed

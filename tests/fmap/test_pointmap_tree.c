@@ -46,21 +46,34 @@ static void make_rows(double *r, int n, int dim, double scale, double offset, Rn
         for (int u = 0; u < dim; u++) r[(size_t)39 * dim + u] = r[(size_t)35 * dim + u];
 }
 
+// The references of a model's first point map: coordinate u (of the smooth rows about
+// `offset`) scaled by 2·0.9^u, so the cloud is thin in its trailing directions, where isotropic
+// queries lie far outside it (Φ_x Cᵀ against Φ_y for the C of faust_r_wtfm).
+static void anisotropic(double *r, int n, int dim, double offset) {
+    for (int j = 0; j < n; j++)
+        for (int u = 0; u < dim; u++) {
+            double *x = &r[(size_t)j * dim + u];
+            *x = offset + (*x - offset) * 2.0 * pow(0.9, u);
+        }
+}
+
 // kind 0: queries are references plus jitter from 0 to 1e-8 (near-ties at all scales), copies
 // of the duplicated row 35, or random; kind 1: queries far from the reference cloud (norm ~6
-// against references of norm ~0.4, the first point map of a fitted, shrunk C).
+// against references of norm ~0.4, the first point map of a fitted, shrunk C); kind 2: the
+// references thin in their trailing directions (anisotropic), the queries isotropic noise.
 static void check_same_as_brute(int nq, int nr, int dim, double offset, int kind) {
     Rng rng;
     rng_seed(&rng, (uint64_t)(nq * 131 + nr * 7 + dim * 3 + kind));
     double *r = malloc(sizeof(double) * nr * dim), *q = malloc(sizeof(double) * nq * dim);
-    make_rows(r, nr, dim, kind ? 0.07 : 1.0, offset, &rng);
+    make_rows(r, nr, dim, kind == 1 ? 0.07 : 1.0, offset, &rng);
+    if (kind == 2) anisotropic(r, nr, dim, offset);
     for (int i = 0; i < nq; i++) {
         int src = (int)rng_below(&rng, (uint64_t)nr);
         if (i % 7 == 0 && nr > 40) src = 35;
         const double jit = i % 4 == 0 ? 0.0 : pow(10.0, -(double)(i % 9));
         for (int u = 0; u < dim; u++) {
             double v;
-            if (kind == 1) v = offset + rng_normal(&rng);
+            if (kind >= 1) v = offset + rng_normal(&rng);
             else if (i % 5 == 4) v = offset + rng_normal(&rng);
             else v = r[(size_t)src * dim + u] + jit * rng_normal(&rng);
             q[(size_t)i * dim + u] = v;
@@ -100,13 +113,87 @@ static void test_tree_matches_brute_force(void **state) {
     check_same_as_brute(1, 1, 1, 0.0, 0);
     check_same_as_brute(7, 3, 2, 0.0, 0);
     check_same_as_brute(50, 17, 5, 0.0, 0);  // one leaf
-    for (int kind = 0; kind < 2; kind++) {
+    for (int kind = 0; kind < 3; kind++) {
         check_same_as_brute(300, 1200, 3, 0.0, kind);
+        check_same_as_brute(300, 1500, 7, 0.0, kind);    // dim = a node's frame: complete
+        check_same_as_brute(300, 1500, 8, 0.0, kind);    // one direction outside it
+        check_same_as_brute(300, 3000, 50, 0.0, kind);   // fmap.k of the checkpoints
         check_same_as_brute(400, 3000, 35, 0.0, kind);   // the first point map's shape
         check_same_as_brute(300, 2000, 32, 0.0, kind);   // dim = the frame width
         check_same_as_brute(200, 1500, 111, 0.0, kind);  // beyond it: the bound outside the frame
         check_same_as_brute(200, 1100, 20, 100.0, kind); // large offset
     }
+}
+
+// Every node's lower bound (fmap_nn_tree_node_bound2, the one the search prunes with) is at
+// most the exact distance to the nearest of its rows plus the search's slack, on smooth,
+// shrunk and anisotropic rows, rows in a 3-dimensional subspace (no residual) and a large
+// offset, in dimensions below, at and above a node's frame; and it prunes: on the anisotropic
+// rows in dim 50, queries near rows open far fewer nodes than the tree has.
+static void check_node_bounds(int n, int dim, int kind, double offset) {
+    Rng rng;
+    rng_seed(&rng, (uint64_t)(n * 17 + dim * 5 + kind));
+    double *r = malloc(sizeof(double) * n * dim), *q = malloc(sizeof(double) * dim);
+    make_rows(r, n, dim, kind == 1 ? 0.07 : 1.0, offset, &rng);
+    if (kind == 2) anisotropic(r, n, dim, offset);
+    if (kind == 3)
+        for (int j = 0; j < n; j++)
+            for (int u = 3; u < dim; u++) r[(size_t)j * dim + u] = offset;
+    FmapNNTree t;
+    DfmError err = {0};
+    assert_int_equal(fmap_nn_tree_build(&t, r, n, dim, dim, &err), 0);
+    int positive = 0, total = 0;
+    for (int s = 0; s < 24; s++) {
+        // Queries: a row, a row plus a small or a large step, isotropic noise about the offset.
+        const int j = (int)rng_below(&rng, (uint64_t)n);
+        const double step = s % 4 == 0 ? 0.0 : s % 4 == 1 ? 1e-6 : s % 4 == 2 ? 0.3 : -1.0;
+        double qn2 = 0.0;
+        for (int u = 0; u < dim; u++) {
+            q[u] = step < 0 ? offset + rng_normal(&rng) : r[(size_t)j * dim + u] + step * rng_normal(&rng);
+            qn2 += q[u] * q[u];
+        }
+        const double tol = 1e-9 * (sqrt(qn2) + 3.0 * t.rmax);
+        for (int node = 0; node < t.n_nodes; node++) {
+            double dmin = INFINITY;
+            for (int p = t.lo[node]; p < t.hi[node]; p++) {
+                const double *x = r + (size_t)t.order[p] * dim;
+                double d = 0.0;
+                for (int u = 0; u < dim; u++) d += (q[u] - x[u]) * (q[u] - x[u]);
+                dmin = d < dmin ? d : dmin;
+            }
+            const double b = fmap_nn_tree_node_bound2(&t, q, node), lim = sqrt(dmin) + tol;
+            if (!(b <= lim * lim))
+                fprintf(stderr, "n=%d dim=%d kind %d query %d node %d [%d, %d): bound %.17g > nearest %.17g\n", n,
+                        dim, kind, s, node, t.lo[node], t.hi[node], b, dmin);
+            assert_true(b <= lim * lim);
+            positive += b > 0.0, total++;
+        }
+    }
+    assert_true(isnan(fmap_nn_tree_node_bound2(&t, q, t.n_nodes)));
+    assert_true(2 * positive > total);  // the bounds are not trivially 0
+    if (kind == 2 && dim == 50 && offset == 0.0) {
+        double *qs = malloc(sizeof(double) * 200 * dim);
+        int *nn = malloc(sizeof(int) * 200);
+        for (int i = 0; i < 200; i++)  // near the rows: a bound that does not prune opens them all
+            for (int u = 0; u < dim; u++) qs[(size_t)i * dim + u] = r[(size_t)(i * 13 % n) * dim + u] + 0.01 * rng_normal(&rng);
+        FmapNNTreeStats st;
+        assert_int_equal(fmap_nn_tree_search(nn, NULL, &t, qs, 200, dim, NULL, &st, &err), 0);
+        const double per_q = (double)st.nodes / 200;
+        if (!(per_q < 0.5 * t.n_nodes)) fprintf(stderr, "%.0f nodes per query of %d\n", per_q, t.n_nodes);
+        assert_true(per_q < 0.5 * t.n_nodes);  // 54 of 127 (a bound of 0 opens every node)
+        free(qs), free(nn);
+    }
+    fmap_nn_tree_free(&t);
+    free(r), free(q);
+}
+
+static void test_node_bounds(void **state) {
+    (void)state;
+    const int dims[] = {3, 7, 8, 35, 50, 128};
+    for (int kind = 0; kind < 4; kind++)
+        for (int d = 0; d < 6; d++) check_node_bounds(sanitizer() && dims[d] != 50 ? 800 : 3000, dims[d], kind, 0.0);
+    check_node_bounds(2000, 20, 0, 100.0);
+    check_node_bounds(2000, 50, 2, -30.0);
 }
 
 // Exact ties: every reference row equal (ties to index 0), and two coinciding groups.
@@ -364,6 +451,7 @@ int main(void) {
     const struct CMUnitTest synthetic[] = {
         cmocka_unit_test(test_tree_matches_brute_force),
         cmocka_unit_test(test_ties),
+        cmocka_unit_test(test_node_bounds),
         cmocka_unit_test(test_pointmap_tree_path),
         cmocka_unit_test(test_auto_choice),
         cmocka_unit_test(test_bad_input),
