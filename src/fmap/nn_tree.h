@@ -1,20 +1,26 @@
-// Exact nearest neighbours through a k-d tree, for large meshes (10⁴–10⁶ vertices), where the
-// brute force of pointmap.h (fmap_nn_search) is quadratic: 31 s CPU for the first point map of
-// a 164k-vertex pair.
+// Exact nearest neighbours through a tree of local principal frames, for large meshes
+// (10⁴–10⁶ vertices), where the brute force of pointmap.h (fmap_nn_search) is quadratic: 35 s
+// CPU for the first point map of a 164k-vertex pair with a model's C.
 //
-// The tree. The reference rows are rotated into the frame of their m = min(dim, 32) leading
-// principal directions (subspace iteration on the covariance of ≤ 4096 evenly spaced rows; any
-// orthonormal frame is correct, a good one makes the bounds tight) and split recursively into
-// halves (±1) at the median of the widest side of the node's bounding box, ties by index, down
-// to leaves of at most FMAP_NN_TREE_LEAF rows. Each node keeps its box in the frame and a bound
-// on the norm its rows have outside the frame. Everything is deterministic (sequential double
+// The tree. The reference rows are split recursively into halves (±1) at the median of their
+// first principal coordinate, ties by index, down to leaves of at most FMAP_NN_TREE_LEAF rows.
+// Every node (leaves included) has its own frame: a centre (the mean of ≤ 256 evenly spaced
+// rows) and the p = min(dim, 7) leading principal directions U of their covariance (subspace
+// iteration from the parent's frame; any orthonormal frame is correct, a good one makes the
+// bounds tight), the box of its rows' frame coordinates Uᵀ(r − centre) and the largest norm
+// `resid` of their parts outside the frame. Everything is deterministic (sequential double
 // arithmetic, no BLAS).
 //
-// A query. A node's rows are all at least as far as the box in the frame plus, outside it,
-// |‖q⊥‖ − ‖r⊥‖|; a node whose bound exceeds the best distance found so far (plus a slack) is
-// skipped, the nearer child first (depth first). A leaf's rows get float scores
-// s̃ = ‖r‖² − 2 q·r in one vectorised pass (8 rows per vector), and only those within the
-// rigorous rounding bound of fmap_nn_search of the best get their exact double distance
+// A query q, g = q − centre: every row of a node is at least as far as the gap of Uᵀg to the
+// box (in the frame) and ‖g⊥‖ − resid (outside it), squared and summed (the bound of
+// fmap_nn_tree_node_bound2; Uᵀq and q·centre in float with their rounding bound). This is
+// what prunes the first map of a model's C, whose references are thin in most of the dim
+// directions while the queries lie far outside them: one frame for the whole cloud (the k-d
+// tree this replaced, boxes in 32 global directions) opened 2,500 nodes per query at 41k
+// vertices there, the local frames 630. A node whose bound exceeds the best distance found so
+// far (plus a slack) is skipped, the nearer child first (depth first). A leaf's rows get float
+// scores s̃ = ‖r‖² − 2 q·r in one vectorised pass (8 rows per vector), and only those within
+// the rigorous rounding bound of fmap_nn_search of the best get their exact double distance
 // (fmap/nn_dist.h, the definition every search of fmap ranks by); the nearest wins, ties to the
 // smallest reference index. The slacks are far above any rounding, so no row that could win or
 // tie is skipped: the result is exactly fmap_nn_search's, for any thread count and OpenBLAS
@@ -22,19 +28,20 @@
 //
 // First bounds: the given guesses, or a greedy descent per query (always into the child with the
 // smaller bound) plus the leaf of the previous query's answer. Queries then run in the tree order
-// of their first bound (neighbours share the cache), in blocks shared by the OpenMP threads; no
-// result depends on that order.
+// of their first bound, 32 at a time through one traversal (each query pruning as it would
+// alone; a node's frame, dim × 8 floats, is read once for all of them: searched one by one, the
+// frames of a large tree do not stay in cache, 1.6× slower at 41k), the blocks shared by the
+// OpenMP threads; no result depends on that order.
 //
-// Cost, measured on the first point map (k = 35) of generated creature pairs (bench/run
-// large_mesh, process CPU time, 2 threads): ≈ 600 nodes opened per query at 41k vertices, 850 at
-// 164k; the whole search grows like V^1.5 (fitted over 25k..199k) instead of V²: 11 s at 164k
-// against 31 s for the brute force, 14.5 s at 199k. The first map's distances are extremely
-// concentrated (the fitted C is small, so every reference is nearly as far as the nearest: 22%
-// of them within 1% of it at 41k), which is what keeps the tree from pruning more; with good
-// guesses (ZoomOut) far fewer nodes open. Worst case (uniform noise in high dimension) the work
-// is the brute force's, still exact.
-// Memory: per reference row dim + 1 floats (the leaf score rows), about m/6 doubles of boxes
-// and 4 ints; the rows themselves are borrowed.
+// Cost (bench/run first_map on the generated creature pairs, process CPU, 1 thread, the
+// brute force in brackets): at 41k vertices 0.69 s (1.66) for the axiomatic first map at dim
+// 35, 0.99 (2.28) at dim 50, 3.29 (5.23) at dim 128, 1.77 (2.23) for the C of faust_r_wtfm
+// (dim 50); at 164k 6.2 (36.6) at dim 50 and 6.5 (35.2) for the model's C: 530 nodes per
+// query at 164k against 630 at 41k. Worst case (uniform noise in high dimension) the work is
+// the brute force's, still exact (and fmap_nn_search_auto then runs the brute force).
+// Memory: per reference row dim + 1 floats (the leaf score rows) and 4 ints; per node (about
+// 2·V/48) dim × 8 floats and 28 doubles: at dim 50, ≈ 100 bytes per reference row in all; the
+// rows themselves are borrowed.
 #ifndef DFM_FMAP_NN_TREE_H
 #define DFM_FMAP_NN_TREE_H
 
@@ -103,19 +110,15 @@ int fmap_nn_tree_search(int *nn, double *dist2, const FmapNNTree *t, const doubl
 
 // ---- choosing between the tree and the brute force (fmap_pointmap_from_C) ----
 //
-// How much the tree saves depends on the data, not only on (V, dim): on the generated 41k
-// pairs (bench/run first_map, process CPU, 2 threads) the tree takes 0.71x the brute force's
-// time for the axiomatic first map at dim 35 and 0.75x at dim 50, but 1.9x at dim 128 (96% of the
-// references within 1% of the nearest distance) and 3.3x for the fitted C of a model
-// (faust_r_wtfm, dim 50: 2,500 nodes per query); at 164k 0.29x (dim 35), 0.40x (dim 50), and
-// 1.7x for the model's C. Per query the tree's work is about FMAP_NN_TREE_COST rows of the
-// brute force's float GEMM per node it opens (measured 40–73 over those cases; 45 makes every
-// one of their choices the faster), the brute force's nr rows, so the tree pays when
-// FMAP_NN_TREE_COST · nodes per query < nr. The nodes per query are measured on a sample of
-// the queries (fmap_nn_tree_probe) before the search; the choice changes only the time, never
-// the result (both are fmap_nn_search's map, bit for bit).
+// How much the tree saves depends on the data, not only on (V, dim): per query its work is
+// about FMAP_NN_TREE_COST rows of the brute force's float GEMM per node it opens (measured
+// 52–77 on the cases of the cost paragraph above, bench/run first_map, 1 thread), the brute
+// force's nr rows, so the tree pays when FMAP_NN_TREE_COST · nodes per query < nr. The nodes
+// per query are measured on a sample of the queries (fmap_nn_tree_probe) before the search;
+// the choice changes only the time, never the result (both are fmap_nn_search's map, bit for
+// bit). Uniform noise in 128 dimensions at 20k rows opens about every node: the brute force.
 enum {
-    FMAP_NN_TREE_COST = 45,     // leaf-scan rows of work per opened node, in brute-force rows
+    FMAP_NN_TREE_COST = 60,     // work per opened node (its bound, its share of leaf scans), in brute-force rows
     FMAP_NN_TREE_PROBE = 256,   // queries the probe searches
 };
 
