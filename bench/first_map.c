@@ -11,7 +11,7 @@
 // the axiomatic fit C (k = dim, the defaults of `dfm match`; the "first map" C: small rows, so
 // the distances are concentrated, see fmap/nn_tree.h) and the search of target vertices for
 // every source vertex's embedding, three ways: the float-GEMM brute force with its rigorous
-// rounding bound (fmap_nn_search), the k-d tree (fmap_nn_search_tree), and the search of
+// rounding bound (fmap_nn_search), the tree of local frames (fmap_nn_search_tree), and the search of
 // fmap_pointmap_from_C (fmap_nn_search_auto: builds the tree, probes 256 queries, then searches
 // the tree or runs the brute force by the cost rule of fmap/nn_tree.h; "rule" below, with
 // its probe's nodes per query). The three maps must be equal (else the benchmark fails). --fmap NU:C also
@@ -160,7 +160,7 @@ int main(int argc, char **argv) {
     int n_rows = 0;
     printf("first point map, process CPU s (wall s), %d threads, OPENBLAS_CORETYPE=%s\n", threads,
            getenv("OPENBLAS_CORETYPE") ? getenv("OPENBLAS_CORETYPE") : "(unset)");
-    printf("%9s %4s %6s %16s %16s %16s %5s %7s %9s %9s %7s\n", "V", "dim", "C", "brute force", "k-d tree", "rule",
+    printf("%9s %4s %6s %16s %16s %16s %5s %7s %9s %9s %7s\n", "V", "dim", "C", "brute force", "tree", "rule",
            "rule", "probe", "nodes/q", "rows/q", "near1%");
     for (int s = 0; s < n_nu; s++) {
         char pa[4200], pb[4200];

@@ -39,9 +39,9 @@
 // (dim 50); at 164k 6.2 (36.6) at dim 50 and 6.5 (35.2) for the model's C: 530 nodes per
 // query at 164k against 630 at 41k. Worst case (uniform noise in high dimension) the work is
 // the brute force's, still exact (and fmap_nn_search_auto then runs the brute force).
-// Memory: per reference row dim + 1 floats (the leaf score rows) and 4 ints; per node (about
-// 2·V/48) dim × 8 floats and 28 doubles: at dim 50, ≈ 100 bytes per reference row in all; the
-// rows themselves are borrowed.
+// Memory: per leaf (32–64 rows) (dim + 1) × 64 floats (the leaf score rows), per node (about
+// V/20 of them) dim × 8 floats and 27 doubles, per row 4 ints: 53 + 15 + 3 MB at dim 50 and
+// 164k rows, 280 MB at 1M; the rows themselves are borrowed.
 #ifndef DFM_FMAP_NN_TREE_H
 #define DFM_FMAP_NN_TREE_H
 

@@ -25,7 +25,7 @@ int fmap_pointmap_from_C(int *p2p_yx, const double *c_xy, int k_y, int k_x, cons
     double *emb_x = malloc(sizeof(double) * (size_t)x->nv * k_y);  // (V_x, k_y) = Φ_x C_xyᵀ
     if (!emb_x) return dfm_error_set(err, "fmap_pointmap_from_C: out of memory (%d x %d)", x->nv, k_y);
     blas_fixed_dgemm(0, 1, x->nv, k_y, k_x, 1.0, x->evecs, x->ld, c_xy, k_x, 0.0, emb_x, k_y);
-    // Large meshes: the exact k-d tree search (nn_tree.h) where it costs less than the brute force
+    // Large meshes: the exact tree search (nn_tree.h) where it costs less than the brute force
     // (measured on a sample of the queries), the same neighbours either way.
     int rc = fmap_nn_search_auto(p2p_yx, NULL, y->evecs, y->nv, y->ld, emb_x, x->nv, k_y, k_y, NULL, err);
     free(emb_x);

@@ -27,8 +27,8 @@ typedef struct FmapBasis {
 } FmapBasis;
 
 // Point map y → x from a functional map x → y: fmap_nn_search_auto (nn_tree.h): fmap_nn_search,
-// or for V_x ≥ FMAP_NN_TREE_MIN_REFS the k-d tree search when a probe of the queries says it
-// costs less (the same result either way, bit for bit).
+// or for V_x ≥ FMAP_NN_TREE_MIN_REFS the tree search (local principal frames) when a probe of
+// the queries says it costs less (the same result either way, bit for bit).
 // Inputs:  c_xy (k_y, k_x) row-major; x, y bases with k_x ≤ x->ld, k_y ≤ y->ld.
 // Outputs: p2p_yx (V_y), values in [0, V_x).
 // Returns 0, or -1 with err set.

@@ -1,12 +1,15 @@
-// The exact k-d tree search (fmap/nn_tree.h) against the brute force fmap_nn_search: the same
-// neighbours, ties included, on synthetic rows (near-ties at every scale, exact duplicates, a
-// large offset, queries far from every reference as in a first point map, dim below, at and
-// above the frame width, tiny sets), with and without guesses, for 1 and 2 threads; the tree path
-// of fmap_pointmap_from_C (V ≥ FMAP_NN_TREE_MIN_REFS) on a smooth synthetic embedding; a real
-// FAUST_r pair's first point map. The linear-time warm-search clusters (fmap/nn_cells.h): a
-// partition, exactly fmap_nn_clusters_build's for one chunk, and the warm search with them equal
-// to the brute force (all-zero and near guesses). fmap_nn_search_auto's choice between the tree
-// and the brute force (the probe and the cost rule) and its map. Clear errors on bad input.
+// The exact tree search (fmap/nn_tree.h, local principal frames) against the brute force
+// fmap_nn_search: the same neighbours, ties included, on synthetic rows (near-ties at every
+// scale, exact duplicates, a large offset, queries far from every reference as in a first
+// point map, references thin in most directions as in a model's first map, dim below, at and
+// above a node's frame, tiny sets), with and without guesses, for 1 and 2 threads; every
+// node's lower bound against the exact distance to its nearest row (a wrong bound fails here
+// even where the search would still find the answer); the tree path of fmap_pointmap_from_C
+// (V ≥ FMAP_NN_TREE_MIN_REFS) on a smooth synthetic embedding; a real FAUST_r pair's first
+// point map. The linear-time warm-search clusters (fmap/nn_cells.h): a partition, exactly
+// fmap_nn_clusters_build's for one chunk, and the warm search with them equal to the brute
+// force (all-zero and near guesses). fmap_nn_search_auto's choice between the tree and the
+// brute force (the probe and the cost rule) and its map. Clear errors on bad input.
 // tools/test.sh reruns this under every OpenBLAS kernel the CPU has.
 #include <stdarg.h>
 #include <stddef.h>
