@@ -371,6 +371,9 @@ int cmd_eval(int argc, char **argv) {
         }
     }
     free(used);
+    // The forward's arena (3.6 GB at 1M vertices) is not needed by the maps and the geodesic
+    // tables below: give it back (the FM layer's small graphs allocate anew).
+    if (adapt.steps == 0) graph_free(&model.g);
 
     // Maps and errors, grouped by target so each geodesic table is built once.
     po = calloc((size_t)n_pairs, sizeof *po);
