@@ -1,5 +1,6 @@
 // The per-target geodesic table of eval.h, by the heat method (geom/heat_geodesics.h).
 #include <math.h>
+#include <omp.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -31,14 +32,22 @@ int fmap_geo_table_build(FmapGeoTable *tab, const Mesh *m, const int *sources, i
     free(seen);
     SparseD L = {0};
     HeatGeodesics *hg = NULL;
-    enum { BLOCK = 256 };
-    double *d = malloc(sizeof(double) * BLOCK * (size_t)nv);  // (BLOCK, V)
-    float *all = malloc(sizeof(float) * (size_t)ns * nv);      // (ns, V)
+    // Sources in blocks of 32 per thread (heat_geodesics solves 32 at a time, one block per
+    // thread; at least 2, at most 8 such): the solver's output (BLOCK, V) in double, converted
+    // into the table's own rows, which are filled in place (a block of 256 and a copy of the
+    // whole table cost 2 + 4 GB more at 1M vertices and 1,000 sources).
+    const int threads = omp_get_max_threads();
+    const int BLOCK = 32 * (threads < 2 ? 2 : threads > 8 ? 8 : threads);
+    double *d = malloc(sizeof(double) * (size_t)BLOCK * (size_t)nv);  // (BLOCK, V)
+    tab->row_of = malloc(sizeof(int) * (size_t)nv);
+    tab->dist = malloc(sizeof(float) * (size_t)ns * nv);  // (ns, V)
     int rc = -1;
-    if (!d || !all) {
+    if (!d || !tab->row_of || !tab->dist) {
         dfm_error_set(err, "fmap_geo_table_build: out of memory for %d x %d distances", ns, nv);
         goto done;
     }
+    for (int v = 0; v < nv; v++) tab->row_of[v] = -1;
+    for (int r = 0; r < ns; r++) tab->row_of[ids[r]] = r;  // distinct by construction
     if (geom_cotan_laplacian(m, &L, mass, err)) goto done;
     hg = heat_geodesics_init(m, &L, mass, err);
     if (!hg) goto done;
@@ -46,12 +55,16 @@ int fmap_geo_table_build(FmapGeoTable *tab, const Mesh *m, const int *sources, i
     for (int r0 = 0; r0 < ns; r0 += BLOCK) {
         int nb = ns - r0 < BLOCK ? ns - r0 : BLOCK;
         if (heat_geodesics_distances(hg, ids + r0, nb, d, err)) goto done;
-        for (size_t e = 0; e < (size_t)nb * nv; e++) all[(size_t)r0 * nv + e] = (float)(d[e] / sqrt_area);
+        for (size_t e = 0; e < (size_t)nb * nv; e++) tab->dist[(size_t)r0 * nv + e] = (float)(d[e] / sqrt_area);
     }
-    rc = fmap_geo_table_from_rows(tab, nv, ids, ns, all, sqrt_area, err);
+    tab->nv = nv;
+    tab->nsrc = ns;
+    tab->sqrt_area = sqrt_area;
+    rc = 0;
 done:
     heat_geodesics_free(hg);
     sparse_free(&L);
-    free(ids), free(mass), free(d), free(all);
+    free(ids), free(mass), free(d);
+    if (rc) fmap_geo_table_free(tab);
     return rc;
 }
