@@ -415,9 +415,10 @@ typedef struct StackEntry {
     int node;
 } StackEntry;
 
-// The exact nearest row to q, starting from the bound of row *bj at squared distance *best:
-// depth first, the child with the smaller bound first (measured faster than best first with a
-// heap, which opened fewer nodes but lost more to the heap and the scattered accesses).
+// The exact nearest row to q alone (the probe's search), starting from the bound of row *bj at
+// squared distance *best: depth first, the child with the smaller bound first (measured faster
+// than best first with a heap, which opened fewer nodes but lost more to the heap and the
+// scattered accesses).
 static void search_one(const FmapNNTree *t, const Query *qq, int *bj_io, double *best_io, long long *rows,
                        long long *nodes) {
     double best = *best_io;
@@ -458,9 +459,8 @@ typedef struct BlockEntry {
 
 // The exact nearest rows to the nb ≤ QBLOCK queries qq, from the bounds of rows bj at squared
 // distances best: one depth-first traversal for all of them, each query kept in a node only
-// while the node's bound for it is within its reach (so every query prunes exactly as it
-// would alone; only the order of the children is shared: the one with the smaller sum of
-// bounds first). A node's frame is read once for the whole block, which is what makes this
+// while the node's bound for it is within its own reach (its own best distance so far plus its
+// slack); only the order of the children is shared: the one with the smaller mean bound first. A node's frame is read once for the whole block, which is what makes this
 // faster than nb separate searches (the frames of a large tree do not stay in cache).
 static void search_block(const FmapNNTree *t, const Query *qq, int nb, int *bj, double *best, BlockEntry *st,
                          long long *rows, long long *nodes) {
