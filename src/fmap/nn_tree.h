@@ -28,10 +28,10 @@
 //
 // First bounds: the given guesses, or a greedy descent per query (always into the child with the
 // smaller bound) plus the leaf of the previous query's answer. Queries then run in the tree order
-// of their first bound, 32 at a time through one traversal (each query pruning as it would
-// alone; a node's frame, dim × 8 floats, is read once for all of them: searched one by one, the
-// frames of a large tree do not stay in cache, 1.6× slower at 41k), the blocks shared by the
-// OpenMP threads; no result depends on that order.
+// of their first bound, 32 at a time through one traversal (each query pruned by its own
+// bounds and best distance; a node's frame, dim × 8 floats, is read once for all of them:
+// searched one by one, the frames of a large tree do not stay in cache, 1.6× slower at 41k),
+// the blocks shared by the OpenMP threads; no result depends on that order.
 //
 // Cost (bench/run first_map on the generated creature pairs, process CPU, 1 thread, the
 // brute force in brackets): at 41k vertices 0.69 s (1.66) for the axiomatic first map at dim
