@@ -109,11 +109,10 @@ int pipeline_orientation_operators(double **ops_out, const ShapeData *sd, int or
     double *ops = malloc(sizeof(double) * (size_t)p * k * k);
     // geom_wks reads evecs as (V, k) rows; sd->ops.evecs has rows of K ≥ k entries. first_k
     // copies the first k columns; strided hands the rows over as they are (the old reading).
-    double *evecs_k = NULL;  // (V, k) with first_k and K > k
-    if (orient_wks == CFG_ORIENT_WKS_FIRST_K && K > k) evecs_k = malloc(sizeof(double) * (size_t)V * k);
-    int rc = (!descr || !ops || (orient_wks == CFG_ORIENT_WKS_FIRST_K && K > k && !evecs_k))
-                 ? dfm_error_set(err, "shape '%s': out of memory", sd->shape->name)
-                 : 0;
+    const bool copy_k = orient_wks == CFG_ORIENT_WKS_FIRST_K && K > k;
+    double *evecs_k = copy_k ? malloc(sizeof(double) * (size_t)V * k) : NULL;  // (V, k)
+    int rc = (!descr || !ops || (copy_k && !evecs_k)) ? dfm_error_set(err, "shape '%s': out of memory", sd->shape->name)
+                                                      : 0;
     if (!rc && evecs_k)
         for (int v = 0; v < V; v++) memcpy(evecs_k + (size_t)v * k, sd->ops.evecs + (size_t)v * K, sizeof(double) * k);
     if (!rc && geom_wks_subsampled(descr, sd->ops.evals, evecs_k ? evecs_k : sd->ops.evecs, V, k,

@@ -55,6 +55,24 @@ static real *spectral_descr(const ShapeData *sd, const double *params) {
     return a;
 }
 
+// Writes the 3-shape demo dataset (2 training shapes) into a fresh /tmp/dfm_pipe_<tag>_<pid>,
+// its name in dir (capacity n). Returns the options it was generated with.
+static DemoDataOptions demo3_write(char *dir, size_t n, const char *tag) {
+    snprintf(dir, n, "/tmp/dfm_pipe_%s_%d", tag, (int)getpid());
+    DemoDataOptions opt = demo_data_default_options();
+    opt.n_shapes = 3;
+    opt.n_train = 2;
+    DfmError err = {0};
+    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    return opt;
+}
+
+static void dir_remove(const char *dir) {
+    char cmd[256];
+    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
+    assert_int_equal(system(cmd), 0);
+}
+
 // Opens the demo dataset in dir and prepares shapes 0 (x) and 2 (y) under cfg.
 static void open_demo_pair(Dataset *ds, OpsProviderCtx *pctx, OpsProvider *prov, ShapeData *x, ShapeData *y,
                            const char *dir, const char *cache, const DfmConfig *cfg) {
@@ -70,13 +88,9 @@ static void open_demo_pair(Dataset *ds, OpsProviderCtx *pctx, OpsProvider *prov,
 static void test_directions(void **state) {
     (void)state;
     char dir[128], cache[160];
-    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_%d", (int)getpid());
+    DemoDataOptions opt = demo3_write(dir, sizeof dir, "eval");
     snprintf(cache, sizeof cache, "%s/cache", dir);
-    DemoDataOptions opt = demo_data_default_options();
-    opt.n_shapes = 3;
-    opt.n_train = 2;
     DfmError err = {0};
-    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
     DfmConfig cfg;
     config_defaults(&cfg);
     cfg.model.k_eig = 40;
@@ -156,9 +170,7 @@ static void test_directions(void **state) {
     pipeline_shape_release(&x, &prov);
     pipeline_shape_release(&y, &prov);
     dataset_free(&ds, &prov);
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    dir_remove(dir);
 }
 
 // Runs `steps` coupling (+ a little orientation) training steps on demo shapes 0 → 2 of a small network; returns
@@ -234,12 +246,7 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
 static void test_coupling_training(void **state) {
     (void)state;
     char dir[128];
-    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_couple_%d", (int)getpid());
-    DemoDataOptions opt = demo_data_default_options();
-    opt.n_shapes = 3;
-    opt.n_train = 2;
-    DfmError err = {0};
-    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    demo3_write(dir, sizeof dir, "couple");
     int steps = getenv("DFM_SANITIZER") ? 15 : 60;
     double f1, l1, t1, f2, l2, t2;
     coupling_steps(dir, steps, &f1, &l1, &t1);
@@ -247,9 +254,7 @@ static void test_coupling_training(void **state) {
     print_message("coupling (+ 1e-6 orientation) training, %d steps: coupling %.4g -> %.4g\n", steps, f1, l1);
     assert_true(l1 < 0.9 * f1);  // a wrong gradient sign would raise it
     assert_true(f1 == f2 && l1 == l2 && t1 == t2);  // same seeds, same numbers
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    dir_remove(dir);
 }
 
 // Supervised steps (WKS input, C_gt both ways) on demo shapes 0 <-> 2, alternating directions,
@@ -315,12 +320,7 @@ static void supervised_steps(const char *dir, bool use_cache, int steps, real *w
 static void test_step_cache_exact(void **state) {
     (void)state;
     char dir[128];
-    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_cache_%d", (int)getpid());
-    DemoDataOptions opt = demo_data_default_options();
-    opt.n_shapes = 3;
-    opt.n_train = 2;
-    DfmError err = {0};
-    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    demo3_write(dir, sizeof dir, "cache");
     enum { STEPS = 6, NW = 4000 };
     static real wa[NW], wb[NW];
     double la[STEPS], lb[STEPS];
@@ -330,9 +330,7 @@ static void test_step_cache_exact(void **state) {
     assert_memory_equal(la, lb, sizeof la);
     assert_memory_equal(wa, wb, sizeof wa);
     assert_true(la[STEPS - 1] != la[0]);  // it trained
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    dir_remove(dir);
 }
 
 // Steps of the paper's setup on demo shapes 0 → 2 with a small network: the WTFM layer (5
@@ -389,12 +387,7 @@ static void sinkhorn_steps(const char *dir, int steps, double *first, double *la
 static void test_sinkhorn_training(void **state) {
     (void)state;
     char dir[128];
-    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_sinkhorn_%d", (int)getpid());
-    DemoDataOptions opt = demo_data_default_options();
-    opt.n_shapes = 3;
-    opt.n_train = 2;
-    DfmError err = {0};
-    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
+    demo3_write(dir, sizeof dir, "sinkhorn");
     int steps = getenv("DFM_SANITIZER") ? 15 : 60;
     double f1, l1, f2, l2;
     sinkhorn_steps(dir, steps, &f1, &l1);
@@ -402,9 +395,7 @@ static void test_sinkhorn_training(void **state) {
     print_message("WTFM layer + Sinkhorn training, %d steps: sinkhorn %.4g -> %.4g\n", steps, f1, l1);
     assert_true(l1 < 0.9 * f1);
     assert_true(f1 == f2 && l1 == l2);
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    dir_remove(dir);
 }
 
 // loss.orient_wks: first_k must give the operators of a shape whose basis holds exactly the
@@ -414,13 +405,9 @@ static void test_sinkhorn_training(void **state) {
 static void test_orientation_rows(void **state) {
     (void)state;
     char dir[128], cache[160];
-    snprintf(dir, sizeof dir, "/tmp/dfm_pipe_orient_%d", (int)getpid());
+    demo3_write(dir, sizeof dir, "orient");
     snprintf(cache, sizeof cache, "%s/cache", dir);
-    DemoDataOptions opt = demo_data_default_options();
-    opt.n_shapes = 3;
-    opt.n_train = 2;
     DfmError err = {0};
-    if (demo_data_write(dir, &opt, &err)) fail_msg("%s", err.msg);
     DfmConfig cfg;
     config_defaults(&cfg);
     assert_int_equal(cfg.loss.orient_wks, CFG_ORIENT_WKS_FIRST_K);
@@ -459,9 +446,7 @@ static void test_orientation_rows(void **state) {
     pipeline_shape_release(&x, &prov);
     pipeline_shape_release(&y, &prov);
     dataset_free(&ds, &prov);
-    char cmd[256];
-    snprintf(cmd, sizeof cmd, "rm -rf '%s'", dir);
-    assert_int_equal(system(cmd), 0);
+    dir_remove(dir);
 }
 
 int main(void) {
