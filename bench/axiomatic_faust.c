@@ -104,41 +104,54 @@ int main(int argc, char **argv) {
     int k = fp.k, k0 = -1, k1 = 110, step = 5, wks_k = -1, train = 0, euclid = 0, max_pairs = 1 << 30, quiet = 0, n_samples = 0, n_shapes = N_SHAPES, zo_lstsq = 0;
     const char *csv = NULL, *variants = NULL, *faust = NULL;
     int j_lo = 1, j_hi = N_SHAPES - 1;  // target shapes (indices in the split), for sharding
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!v && strcmp(a, "--quiet")) {
-            fprintf(stderr, "bench axiomatic_faust: %s needs a value\n", a);
-            return 2;
-        }
-        if (!strcmp(a, "--k")) k = atoi(v), i++;
-        else if (!strcmp(a, "--zoomout")) {
-            if (sscanf(v, "%d:%d", &k0, &k1) != 2) return fprintf(stderr, "bad --zoomout\n"), 2;
-            i++;
-        } else if (!strcmp(a, "--step")) step = atoi(v), i++;
-        else if (!strcmp(a, "--samples")) n_samples = atoi(v), i++;
-        else if (!strcmp(a, "--brute")) brute = atoi(v), i++;
-        else if (!strcmp(a, "--threads")) pair_threads = atoi(v), i++;
-        else if (!strcmp(a, "--clusters")) n_clusters = atoi(v), i++;
-        else if (!strcmp(a, "--shapes")) n_shapes = atoi(v), i++;
-        else if (!strcmp(a, "--zo-lstsq")) zo_lstsq = atoi(v), i++;
-        else if (!strcmp(a, "--orient")) fp.w_orient = atof(v), i++;
-        else if (!strcmp(a, "--w-descr")) fp.w_descr = atof(v), i++;
-        else if (!strcmp(a, "--w-lap")) fp.w_lap = atof(v), i++;
-        else if (!strcmp(a, "--w-dcomm")) fp.w_dcomm = atof(v), i++;
-        else if (!strcmp(a, "--wks-k")) wks_k = atoi(v), i++;
-        else if (!strcmp(a, "--pairs")) train = !strcmp(v, "train"), i++;
-        else if (!strcmp(a, "--metric")) euclid = !strcmp(v, "euclidean"), i++;
-        else if (!strcmp(a, "--max-pairs")) max_pairs = atoi(v), i++;
-        else if (!strcmp(a, "--csv")) csv = v, i++;
-        else if (!strcmp(a, "--quiet")) quiet = 1;
-        else if (!strcmp(a, "--faust")) faust = v, i++;
-        else if (!strcmp(a, "--variants")) variants = v, i++;
-        else if (!strcmp(a, "--targets")) {
-            if (sscanf(v, "%d:%d", &j_lo, &j_hi) != 2) return fprintf(stderr, "bad --targets\n"), 2;
-            i++;
-        }
-        else return fprintf(stderr, "bench axiomatic_faust: unknown option %s\n", a), 2;
-    }
+    const char *pairs_arg = "test", *metric_arg = "geodesic", *zoom_arg = NULL, *targets_arg = NULL;
+    bool quiet_flag = false;
+    const CliOption options[] = {
+        {"k", 0, CLI_INT, &k, "K", "the fit's size (default 35)", .lo = 2, .hi = 1000},
+        {"zoomout", 0, CLI_STRING, &zoom_arg, "K0:K1", "ZoomOut from K0 to K1 (default 35:110; 0:0 = off)", .what = "K0:K1"},
+        {"step", 0, CLI_INT, &step, "S", "ZoomOut's step (default 5)", .lo = 1, .hi = 1000},
+        {"samples", 0, CLI_INT, &n_samples, "N", "ZoomOut iterations on N random vertices per shape (default 0: all)",
+         .lo = 0, .hi = 1 << 30},
+        {"brute", 0, CLI_INT, &brute, "0|1", "ZoomOut by brute-force searches (same maps, for timing)", .lo = 0, .hi = 1},
+        {"threads", 0, CLI_INT, &pair_threads, "T", "pairs of each target matched T at a time (default 1)", .lo = 1, .hi = 1024},
+        {"clusters", 0, CLI_INT, &n_clusters, "M", "clusters of ZoomOut's warm search (default 0: V/20)", .lo = 0, .hi = 1 << 30},
+        {"shapes", 0, CLI_INT, &n_shapes, "N", "the first N shapes of the split (default 20)", .lo = 2, .hi = N_SHAPES},
+        {"zo-lstsq", 0, CLI_INT, &zo_lstsq, "0|1", "ZoomOut fits C by least squares", .lo = 0, .hi = 1},
+        {"orient", 0, CLI_REAL, &fp.w_orient, "W", "the orientation term's weight (default 0)", .lo = 0, .hi = 1e6},
+        {"w-descr", 0, CLI_REAL, &fp.w_descr, "W", "descriptor preservation's weight", .lo = 0, .hi = 1e6},
+        {"w-lap", 0, CLI_REAL, &fp.w_lap, "W", "Laplacian commutativity's weight", .lo = 0, .hi = 1e6},
+        {"w-dcomm", 0, CLI_REAL, &fp.w_dcomm, "W", "descriptor commutativity's weight", .lo = 0, .hi = 1e6},
+        {"wks-k", 0, CLI_INT, &wks_k, "K", "eigenpairs of the WKS (default: k)", .lo = 1, .hi = 1000},
+        {"pairs", 0, CLI_STRING, &pairs_arg, "test|train", "train: 190 pairs among tr_reg_000-019, for tuning",
+         .what = "test or train"},
+        {"metric", 0, CLI_STRING, &metric_arg, "geodesic|euclidean", "euclidean: 3-D distance, for tuning",
+         .what = "geodesic or euclidean"},
+        {"max-pairs", 0, CLI_INT, &max_pairs, "N", "at most N pairs (default: all)", .lo = 1, .hi = 1 << 30},
+        {"csv", 0, CLI_STRING, &csv, "PREFIX", "outputs PREFIX.<variant>.pairs.csv / .pck.csv", .what = "a path prefix"},
+        {"quiet", 0, CLI_FLAG, &quiet_flag, NULL, "no per-pair lines", .what = NULL},
+        {"faust", 0, CLI_STRING, &faust, "DIR", "the dataset (default $DFM_DATA/FAUST_r)", .what = "a dataset directory"},
+        {"variants", 0, CLI_STRING, &variants, "O:S,...", "(w_orient, ZoomOut samples) configurations on the same pairs",
+         .what = "O:S,..."},
+        {"targets", 0, CLI_STRING, &targets_arg, "J0:J1", "only pairs whose target index is in [J0, J1] (shards)",
+         .what = "J0:J1"},
+    };
+    int prc = bench_parse_options("axiomatic_faust", "[options]",
+                                  "The axiomatic baseline of `dfm match` over the 190 FAUST_r test pairs.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
+    if (prc != CLI_CONTINUE) return prc;
+    quiet = quiet_flag;
+    if (strcmp(pairs_arg, "test") && strcmp(pairs_arg, "train"))
+        return fprintf(stderr, "bench axiomatic_faust: --pairs needs test or train (got '%s')\n", pairs_arg), 2;
+    if (strcmp(metric_arg, "geodesic") && strcmp(metric_arg, "euclidean"))
+        return fprintf(stderr, "bench axiomatic_faust: --metric needs geodesic or euclidean (got '%s')\n", metric_arg), 2;
+    train = !strcmp(pairs_arg, "train"), euclid = !strcmp(metric_arg, "euclidean");
+    char tail;
+    if (zoom_arg && (sscanf(zoom_arg, "%d:%d%c", &k0, &k1, &tail) != 2 || k0 < 0 || k1 < 0 || (k1 > 0 && k0 < 2) ||
+                     (k1 > 0 && k1 < k0)))
+        return fprintf(stderr, "bench axiomatic_faust: --zoomout needs K0:K1 with 2 <= K0 <= K1, or 0:0 (got '%s')\n",
+                       zoom_arg), 2;
+    if (targets_arg && (sscanf(targets_arg, "%d:%d%c", &j_lo, &j_hi, &tail) != 2 || j_lo < 0 || j_hi < j_lo))
+        return fprintf(stderr, "bench axiomatic_faust: --targets needs J0:J1 with 0 <= J0 <= J1 (got '%s')\n", targets_arg), 2;
     Variant var[8];
     int nvar = 0;
     memset(var, 0, sizeof var);
@@ -147,7 +160,8 @@ int main(int argc, char **argv) {
         while (*q && nvar < 8) {
             double o;
             int sm, used = 0;
-            if (sscanf(q, "%lf:%d%n", &o, &sm, &used) != 2) return fprintf(stderr, "bad --variants '%s'\n", variants), 2;
+            if (sscanf(q, "%lf:%d%n", &o, &sm, &used) != 2 || !(o >= 0) || sm < 0)
+                return fprintf(stderr, "bench axiomatic_faust: --variants needs O:S,... (got '%s')\n", variants), 2;
             var[nvar].orient = o, var[nvar].samples = sm;
             snprintf(var[nvar].name, sizeof var[nvar].name, "o%g_s%d", o, sm);
             nvar++;

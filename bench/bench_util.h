@@ -42,6 +42,44 @@ static inline int bench_parse_options(const char *name, const char *synopsis, co
 }
 #define BENCH_N_OPTIONS(table) (int)(sizeof(table) / sizeof(table)[0])
 
+// CLI_CALL parser of --split test|val; target: bool, true for val.
+static inline int bench_split_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;  // cli_parse's message: "--split needs test or val (got 'VALUE')"
+    if (strcmp(value, "test") && strcmp(value, "val")) return -1;
+    *(bool *)o->target = !strcmp(value, "val");
+    return 0;
+}
+
+enum { BENCH_LIST_MAX = 16 };  // values in a comma-separated list option
+
+// A list option's target: comma-separated integers, each in [lo, hi], at most BENCH_LIST_MAX
+// (more are refused, not cut). lo and hi are set by the benchmark with the defaults in v.
+typedef struct BenchIntList {
+    int v[BENCH_LIST_MAX];
+    int n;
+    int lo, hi;
+} BenchIntList;
+
+// CLI_CALL parser of a BenchIntList (the option's .what says the rule in cli_parse's message).
+static inline int bench_int_list_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;  // cli_parse's message: "--opt needs <what> (got 'VALUE')"
+    BenchIntList *l = o->target;
+    int v[BENCH_LIST_MAX], n = 0;
+    const char *s = value;
+    for (;;) {
+        char *end;
+        long x = strtol(s, &end, 10);
+        if (end == s || x < l->lo || x > l->hi || n == BENCH_LIST_MAX) return -1;
+        v[n++] = (int)x;
+        if (*end == '\0') break;
+        if (*end != ',') return -1;
+        s = end + 1;
+    }
+    memcpy(l->v, v, sizeof(int) * (size_t)n);
+    l->n = n;
+    return 0;
+}
+
 enum { BENCH_NAME_LEN = 128 };  // a shape name in a dataset list, with its terminator
 
 // The shape names of a dataset list file (one per line, blank lines skipped), the last `last`

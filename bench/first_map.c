@@ -30,6 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "bench_util.h"
 #include "core/timer.h"
 #include "fmap/axiomatic.h"
 #include "fmap/fmap_file.h"
@@ -38,9 +39,10 @@
 #include "fmap/nn_tree.h"
 #include "fmap/pointmap.h"
 #include "geom/blas_fixed.h"
+#include "train/demo_data.h"
 
-#define MAX_SIZES 8
-#define MAX_DIMS 8
+#define MAX_SIZES BENCH_LIST_MAX
+#define MAX_DIMS BENCH_LIST_MAX
 #define MAX_ROWS (MAX_SIZES * (MAX_DIMS + 1))
 
 typedef struct Row {
@@ -109,46 +111,58 @@ static int run_searches(Row *r, const double *c, int k_y, int k_x, const FmapBas
     return rc;
 }
 
-static int parse_list(int *v, int max, const char *s) {
-    int n = 0;
-    while (*s && n < max) {
-        v[n++] = (int)strtol(s, (char **)&s, 10);
-        if (*s == ',') s++;
-        else break;
-    }
-    return n;
+// --fmap NU:C: the size whose pair C belongs to, and the file (the option's target: FmapArg).
+typedef struct FmapArg {
+    int nu;
+    const char *path;
+} FmapArg;
+
+static int fmap_arg_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;  // cli_parse's message: "--fmap needs <what> (got 'VALUE')"
+    FmapArg *a = o->target;
+    char *end;
+    long nu = strtol(value, &end, 10);
+    if (end == value || *end != ':' || !end[1] || nu < 4 || nu > DEMO_FREQ_MAX) return -1;
+    a->nu = (int)nu, a->path = end + 1;
+    return 0;
 }
 
 int main(int argc, char **argv) {
-    int nus[MAX_SIZES] = {64, 128}, n_nu = 2, dims[MAX_DIMS] = {35, 50, 128}, n_dim = 3, threads = 2, brute = 1, tree_max_dim = 1 << 20;
-    int fmap_nu = -1;
-    const char *dir = NULL, *cache_dir = NULL, *fmap_path = NULL;
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--nu") && i + 1 < argc) n_nu = parse_list(nus, MAX_SIZES, argv[++i]);
-        else if (!strcmp(argv[i], "--dims") && i + 1 < argc) n_dim = parse_list(dims, MAX_DIMS, argv[++i]);
-        else if (!strcmp(argv[i], "--dir") && i + 1 < argc) dir = argv[++i];
-        else if (!strcmp(argv[i], "--cache") && i + 1 < argc) cache_dir = argv[++i];
-        else if (!strcmp(argv[i], "--threads") && i + 1 < argc) threads = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--no-brute")) brute = 0;
-        else if (!strcmp(argv[i], "--tree-max-dim") && i + 1 < argc) tree_max_dim = atoi(argv[++i]);
-        else if (!strcmp(argv[i], "--fmap") && i + 1 < argc) {
-            char *colon = strchr(argv[++i], ':');
-            if (!colon) break;
-            fmap_nu = atoi(argv[i]), fmap_path = colon + 1;
-        } else {
-            dir = NULL;
-            break;
-        }
-    }
-    if (!dir || n_nu < 1 || n_dim < 1 || threads < 1) {
-        fprintf(stderr, "usage: bench_first_map --dir DIR [--nu 64,128] [--dims 35,50,128] [--cache CDIR] "
-                        "[--threads T] [--fmap NU:C] [--no-brute] [--tree-max-dim D]\n"
-                        "(DIR from: bench_large_mesh --nu 64,128 --write-only --dir DIR)\n");
+    BenchIntList nus = {.v = {64, 128}, .n = 2, .lo = 4, .hi = DEMO_FREQ_MAX};
+    BenchIntList dims = {.v = {35, 50, 128}, .n = 3, .lo = 2, .hi = 1000};
+    int threads = 2, tree_max_dim = 1 << 20;
+    bool no_brute = false;
+    FmapArg fm = {.nu = -1};
+    const char *dir = NULL, *cache_dir = NULL;
+    const CliOption options[] = {
+        {"dir", 0, CLI_STRING, &dir, "DIR", "the pairs (required; from: bench/run large_mesh --nu 64,128 --write-only --dir DIR)",
+         .what = "a directory"},
+        {"nu", 0, CLI_CALL, &nus, "NU1,NU2,...", "the sizes (default 64,128: 40,962 and 163,842 vertices)",
+         .call = bench_int_list_option, .what = "up to 16 comma-separated integers in [4, 320]"},
+        {"dims", 0, CLI_CALL, &dims, "D1,D2,...", "the spectral dimensions (default 35,50,128)",
+         .call = bench_int_list_option, .what = "up to 16 comma-separated integers in [2, 1000]"},
+        {"cache", 0, CLI_STRING, &cache_dir, "CDIR", "the operator cache to read the eigenbases from", .what = "a directory"},
+        {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default 2)", .lo = 1, .hi = 1024},
+        {"fmap", 0, CLI_CALL, &fm, "NU:C", "also search with the functional map file C on size NU's pair",
+         .call = fmap_arg_option, .what = "NU:FILE with NU in [4, 320]"},
+        {"no-brute", 0, CLI_FLAG, &no_brute, NULL, "skip the brute force", .what = NULL},
+        {"tree-max-dim", 0, CLI_INT, &tree_max_dim, "D", "skip the plain tree search above dim D", .lo = 0, .hi = 1 << 20},
+    };
+    int prc = bench_parse_options("first_map", "--dir DIR [--nu 64,128] [--dims 35,50,128] [--cache CDIR] [--threads T] "
+                                  "[--fmap NU:C] [--no-brute] [--tree-max-dim D]",
+                                  "The first point map of a match on large generated pairs: the brute force, the tree of "
+                                  "local frames and fmap_pointmap_from_C's choice, which must give the same map.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
+    if (prc != CLI_CONTINUE) return prc;
+    if (!dir) {
+        fprintf(stderr, "bench first_map: --dir DIR is required (DIR from: bench/run large_mesh --nu 64,128 --write-only --dir DIR)\n");
         return 2;
     }
+    const int n_nu = nus.n, n_dim = dims.n, brute = !no_brute, fmap_nu = fm.nu;
+    const char *fmap_path = fm.path;
     omp_set_num_threads(threads);
     int kmax = 0;
-    for (int d = 0; d < n_dim; d++) kmax = dims[d] > kmax ? dims[d] : kmax;
+    for (int d = 0; d < n_dim; d++) kmax = dims.v[d] > kmax ? dims.v[d] : kmax;
     FmapFile ff = {0};
     DfmError err = {0};
     if (fmap_path && fmap_file_read(&ff, fmap_path, &err)) {
@@ -164,8 +178,8 @@ int main(int argc, char **argv) {
            "rule", "probe", "nodes/q", "rows/q", "near1%");
     for (int s = 0; s < n_nu; s++) {
         char pa[4200], pb[4200];
-        snprintf(pa, sizeof pa, "%s/off/nu%d_a.off", dir, nus[s]);
-        snprintf(pb, sizeof pb, "%s/off/nu%d_b.off", dir, nus[s]);
+        snprintf(pa, sizeof pa, "%s/off/nu%d_a.off", dir, nus.v[s]);
+        snprintf(pb, sizeof pb, "%s/off/nu%d_b.off", dir, nus.v[s]);
         AxiomaticShapeParams sp = fmap_axiomatic_shape_defaults();
         sp.k_eig = kmax;
         sp.wks_k = 35;
@@ -181,16 +195,16 @@ int main(int argc, char **argv) {
             return 1;
         }
         FmapBasis bx = fmap_axiomatic_basis(&tgt), by = fmap_axiomatic_basis(&src);
-        const int n_c = n_dim + (fmap_path && fmap_nu == nus[s]);
+        const int n_c = n_dim + (fmap_path && fmap_nu == nus.v[s]);
         for (int d = 0; d < n_c && n_rows < MAX_ROWS; d++) {
             Row *r = &rows[n_rows];
             memset(r, 0, sizeof *r);
             r->nv = tgt.ops.nv;
             int rc;
             if (d < n_dim) {
-                r->dim = dims[d];
+                r->dim = dims.v[d];
                 AxiomaticParams fp = fmap_axiomatic_defaults();
-                fp.k = dims[d];
+                fp.k = dims.v[d];
                 double *c = malloc(sizeof(double) * (size_t)fp.k * fp.k);  // (k, k) C_{tgt→src}
                 rc = !c ? dfm_error_set(&err, "bench first_map: out of memory")
                         : fmap_axiomatic_fit(c, &bx, &by, tgt.descr, src.descr, src.p, &tgt.mesh, &src.mesh, &fp, &err);

@@ -30,7 +30,7 @@
 #include "geom/vts_io.h"
 
 #define MAX_SHAPES 64
-#define MAX_K 8
+#define MAX_K BENCH_LIST_MAX
 
 typedef struct Shape {
     char name[BENCH_NAME_LEN];
@@ -40,54 +40,22 @@ typedef struct Shape {
     FmapGeoTable geo;
 } Shape;
 
-static int parse_ks(int *ks, const char *s) {
-    int n = 0;
-    while (*s && n < MAX_K) {
-        char *end;
-        long v = strtol(s, &end, 10);
-        if (end == s || v < 2 || v > 1000) return -1;
-        ks[n++] = (int)v;
-        s = *end == ',' ? end + 1 : end;
-        if (*end && *end != ',') return -1;
-    }
-    return *s ? -1 : n;  // more than MAX_K sizes: refused, not cut
-}
-
-typedef struct KList {
-    int ks[MAX_K];
-    int n;
-} KList;
-
-static int k_list_option(const CliOption *o, const char *value, DfmError *err) {
-    KList *l = o->target;
-    l->n = parse_ks(l->ks, value);
-    (void)err;  // cli_parse's message: "--k needs <what> (got 'VALUE')"
-    return l->n <= 0 ? -1 : 0;
-}
-
-static int split_option(const CliOption *o, const char *value, DfmError *err) {
-    (void)err;
-    if (strcmp(value, "test") && strcmp(value, "val")) return -1;
-    *(bool *)o->target = !strcmp(value, "val");
-    return 0;
-}
-
 int main(int argc, char **argv) {
     const char *data_root = getenv("DFM_DATA");
     char data[1024];
     snprintf(data, sizeof data, "%s/FAUST_r", data_root && *data_root ? data_root : "../shared/data");
     const char *data_arg = NULL;
     bool val = false;
-    KList kl = {.ks = {30, 50, 80, 128}, .n = 4};
+    BenchIntList kl = {.v = {30, 50, 80, 128}, .n = 4, .lo = 2, .hi = 1000};
     int max_pairs = 0;
     const CliOption options[] = {
         {"data", 0, CLI_STRING, &data_arg, "DIR", "the dataset (default $DFM_DATA/FAUST_r, else ../shared/data/FAUST_r)",
          .what = "a dataset directory"},
         {"split", 0, CLI_CALL, &val, "SPLIT",
          "test: all pairs i < j of the test list (default); val: of the validation shapes\n"
-         "(the last 10 of FAUST_r's train.txt, the last 6 of SMAL_r's)", .call = split_option, .what = "test or val"},
-        {"k", 0, CLI_CALL, &kl, "K1,K2,...", "the map sizes (default 30,50,80,128)", .call = k_list_option,
-         .what = "up to 8 comma-separated integers in [2, 1000]"},
+         "(the last 10 of FAUST_r's train.txt, the last 6 of SMAL_r's)", .call = bench_split_option, .what = "test or val"},
+        {"k", 0, CLI_CALL, &kl, "K1,K2,...", "the map sizes (default 30,50,80,128)", .call = bench_int_list_option,
+         .what = "up to 16 comma-separated integers in [2, 1000]"},
         {"max-pairs", 0, CLI_INT, &max_pairs, "N", "at most N pairs (default 0: all)", .lo = 0, .hi = 1e6},
     };
     int prc = bench_parse_options("fmap_floor", "[--data DIR] [--split test|val] [--k K1,K2,...] [--max-pairs N]",
@@ -98,7 +66,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "bench fmap_floor: --data: the path is longer than %zu bytes\n", sizeof data - 1);
         return 2;
     }
-    const int *ks = kl.ks, nk = kl.n;
+    const int *ks = kl.v, nk = kl.n;
     int K = 0;
     for (int i = 0; i < nk; i++) K = ks[i] > K ? ks[i] : K;
     char list[1200];

@@ -39,6 +39,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "bench_util.h"
 #include "core/timer.h"
 #include "fmap/axiomatic.h"
 #include "geom/mesh_io.h"
@@ -49,7 +50,7 @@ enum { ST_READ, ST_LAP, ST_EIGS, ST_DESCR, ST_FIT, ST_SEARCH, ST_ZOOM, ST_TOTAL,
 static const char *ST_NAME[N_ST] = {"read", "laplacian", "eigenbasis", "descriptors", "fm_fit", "first_search",
                                     "zoomout", "total"};
 #define N_GT 1000
-#define MAX_SIZES 16
+#define MAX_SIZES BENCH_LIST_MAX
 
 typedef struct SizeResult {
     int ok, nv_src, nv_tgt;
@@ -169,43 +170,32 @@ static double slope(const double *v, const double *t, int n) {
 }
 
 int main(int argc, char **argv) {
-    int nus[MAX_SIZES] = {50, 64, 71, 100, 128, 141}, n_sizes = 6, k0 = 35, k1 = 50, step = 5, threads = 0;
+    BenchIntList nus = {.v = {50, 64, 71, 100, 128, 141}, .n = 6, .lo = 4, .hi = DEMO_FREQ_MAX};
+    CliKRange zoom = {0};
+    int step = 5, threads = 0;
     const char *dir = "build/large_mesh";
     bool keep = false;  // keep the OFF files, their ground truth and the pairs file
     bool write_only = false;  // only write them (--keep), no match: data for `dfm match` / `dfm eval`
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--nu") && i + 1 < argc) {
-            n_sizes = 0;
-            for (char *s = argv[++i]; *s && n_sizes < MAX_SIZES;) {
-                nus[n_sizes++] = (int)strtol(s, &s, 10);
-                if (*s == ',') s++;
-            }
-        } else if (!strcmp(argv[i], "--zoomout") && i + 1 < argc) {
-            if (sscanf(argv[++i], "%d:%d", &k0, &k1) != 2 || k0 < 2 || k1 < k0) {
-                fprintf(stderr, "bench large_mesh: --zoomout K0:K1 with 2 <= K0 <= K1 (K1 = K0: no ZoomOut)\n");
-                return 2;
-            }
-        } else if (!strcmp(argv[i], "--step") && i + 1 < argc) {
-            step = atoi(argv[++i]);
-        } else if (!strcmp(argv[i], "--threads") && i + 1 < argc) {
-            threads = atoi(argv[++i]);
-        } else if (!strcmp(argv[i], "--dir") && i + 1 < argc) {
-            dir = argv[++i];
-        } else if (!strcmp(argv[i], "--keep")) {
-            keep = true;
-        } else if (!strcmp(argv[i], "--write-only")) {
-            keep = write_only = true;
-        } else {
-            fprintf(stderr, "usage: bench_large_mesh [--nu 50,64,...] [--zoomout K0:K1] [--step S] [--threads T] "
-                            "[--dir DIR] [--keep] [--write-only]\n");
-            return 2;
-        }
-    }
-    for (int i = 0; i < n_sizes; i++)
-        if (nus[i] < 4 || nus[i] > DEMO_FREQ_MAX) {
-            fprintf(stderr, "bench large_mesh: --nu %d outside [4, %d]\n", nus[i], DEMO_FREQ_MAX);
-            return 2;
-        }
+    const CliOption options[] = {
+        {"nu", 0, CLI_CALL, &nus, "NU1,NU2,...", "the sizes, geodesic-sphere frequencies (default 50,64,71,100,128,141)",
+         .call = bench_int_list_option, .what = "up to 16 comma-separated integers in [4, 320]"},
+        {"zoomout", 0, CLI_KRANGE, &zoom, "K0:K1", "the fit at K0, ZoomOut to K1 (default 35:50; K0:K0 or none: no ZoomOut)",
+         .what = NULL},
+        {"step", 0, CLI_INT, &step, "S", "ZoomOut's step (default 5)", .lo = 1, .hi = 1000},
+        {"threads", 0, CLI_INT, &threads, "T", "OpenMP threads (default 0: OpenMP's own)", .lo = 0, .hi = 1024},
+        {"dir", 0, CLI_STRING, &dir, "DIR", "where the meshes go (default build/large_mesh)", .what = "a directory"},
+        {"keep", 0, CLI_FLAG, &keep, NULL, "keep the meshes, their ground truth and a pairs file", .what = NULL},
+        {"write-only", 0, CLI_FLAG, &write_only, NULL, "only write and keep them (no match; up to nu 320)", .what = NULL},
+    };
+    int prc = bench_parse_options("large_mesh", "[--nu 50,64,...] [--zoomout K0:K1] [--step S] [--threads T] [--dir DIR] "
+                                  "[--keep] [--write-only]",
+                                  "The axiomatic match of `dfm match` on generated demo-creature pairs of growing size.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
+    if (prc != CLI_CONTINUE) return prc;
+    int k0 = 35, k1 = 50;
+    if (zoom.given) k0 = zoom.none ? 35 : zoom.k0, k1 = zoom.none ? 35 : zoom.k1;
+    if (write_only) keep = true;
+    const int n_sizes = nus.n;
     DfmError err = {0};
     char sub[2][4200];
     snprintf(sub[0], sizeof sub[0], "%s/off", dir);
@@ -229,7 +219,7 @@ int main(int argc, char **argv) {
         if (pid == 0) {  // the child does one size (OpenMP starts here, after the fork)
             close(fd[0]);
             SizeResult r;
-            run_size(&r, nus[i], k0, k1, step, dir, keep, write_only);
+            run_size(&r, nus.v[i], k0, k1, step, dir, keep, write_only);
             ssize_t w = write(fd[1], &r, sizeof r);
             _exit(w == (ssize_t)sizeof r ? 0 : 1);
         }
@@ -242,14 +232,14 @@ int main(int argc, char **argv) {
         struct rusage ru;
         wait4(pid, &status, 0, &ru);
         if (got != (ssize_t)sizeof *r || !r->ok) {
-            printf("nu=%d: FAILED %s\n", nus[i], got == (ssize_t)sizeof *r ? r->msg : "(child died)");
+            printf("nu=%d: FAILED %s\n", nus.v[i], got == (ssize_t)sizeof *r ? r->msg : "(child died)");
             return 1;
         }
         r->peak_mb = ru.ru_maxrss / 1024.0;
         vv[i] = 0.5 * (r->nv_src + r->nv_tgt);
         if (write_only) {
             printf("V=%d, %d: written %s/off/nu%d_a.off, _b.off, %s/corres/nu%d_a.vts, _b.vts, %s/nu%d.pairs\n",
-                   r->nv_src, r->nv_tgt, dir, nus[i], dir, nus[i], dir, nus[i]);
+                   r->nv_src, r->nv_tgt, dir, nus.v[i], dir, nus.v[i], dir, nus.v[i]);
             continue;
         }
         printf("V=%d: total %.1f s wall, %.1f s CPU, peak %.0f MB, error x100 %.2f -> %.2f\n", r->nv_src,

@@ -187,31 +187,45 @@ static int run_dataset(const char *data, const char *set, int val, Variant *var,
     return ip;
 }
 
+static int dataset_option(const CliOption *o, const char *value, DfmError *err) {
+    (void)err;  // cli_parse's message: "--dataset needs faust, smal or both (got 'VALUE')"
+    if (strcmp(value, "faust") && strcmp(value, "smal") && strcmp(value, "both")) return -1;
+    *(const char **)o->target = value;
+    return 0;
+}
+
 int main(int argc, char **argv) {
     const char *dataset = "both", *variants = "100:5:10";
-    int val = 0, k0 = 0, k1 = 0, max_pairs = 1 << 30, quiet = 0;
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (!strcmp(a, "--quiet")) {
-            quiet = 1;
-            continue;
-        }
-        if (!v) return fprintf(stderr, "bench mwp: %s needs a value\n", a), 2;
-        if (!strcmp(a, "--dataset")) dataset = v;
-        else if (!strcmp(a, "--split")) val = !strcmp(v, "val");
-        else if (!strcmp(a, "--variants")) variants = v;
-        else if (!strcmp(a, "--max-pairs")) max_pairs = atoi(v);
-        else if (!strcmp(a, "--zoomout")) {
-            if (sscanf(v, "%d:%d", &k0, &k1) != 2 || k0 != 35 || k1 <= k0)
-                return fprintf(stderr, "bench mwp: --zoomout 35:K1 (ZoomOut starts from the k = 35 fit)\n"), 2;
-        } else return fprintf(stderr, "bench mwp: unknown option %s\n", a), 2;
-        i++;
+    int k0 = 0, k1 = 0, max_pairs = 1 << 30;
+    bool val = false, quiet = false;
+    CliKRange zoom = {0};
+    const CliOption options[] = {
+        {"dataset", 0, CLI_CALL, &dataset, "NAME", "faust, smal or both (default both)", .call = dataset_option,
+         .what = "faust, smal or both"},
+        {"split", 0, CLI_CALL, &val, "SPLIT",
+         "test (default), or val: the last 10 FAUST_r / last 6 SMAL_r training shapes, for choosing MWP's parameters",
+         .call = bench_split_option, .what = "test or val"},
+        {"variants", 0, CLI_STRING, &variants, "K:NF:IT,...", "the MWP variants (default 100:5:10)", .what = "K:NF:IT,..."},
+        {"zoomout", 0, CLI_KRANGE, &zoom, "35:K1", "also ZoomOut from the k = 35 fit to K1 (default: off)", .what = NULL},
+        {"max-pairs", 0, CLI_INT, &max_pairs, "N", "at most N pairs per dataset (default: all)", .lo = 1, .hi = 1 << 30},
+        {"quiet", 0, CLI_FLAG, &quiet, NULL, "no per-pair lines", .what = NULL},
+    };
+    int prc = bench_parse_options("mwp", "[--dataset faust|smal|both] [--split test|val] [--variants K:NF:IT,...] "
+                                  "[--zoomout 35:K1] [--max-pairs N] [--quiet]",
+                                  "MWP refinement beside the axiomatic functional map on FAUST_r and SMAL_r test pairs.",
+                                  options, BENCH_N_OPTIONS(options), argc, argv);
+    if (prc != CLI_CONTINUE) return prc;
+    if (zoom.given && !zoom.none) {
+        if (zoom.k0 != 35 || zoom.k1 <= zoom.k0)
+            return fprintf(stderr, "bench mwp: --zoomout 35:K1 with K1 > 35 (ZoomOut starts from the k = 35 fit)\n"), 2;
+        k0 = zoom.k0, k1 = zoom.k1;
     }
     Variant var[MAX_VARIANTS];
     int nvar = 0;
     for (const char *q = variants; *q && nvar < MAX_VARIANTS;) {
         int k, nf, it, used = 0;
-        if (sscanf(q, "%d:%d:%d%n", &k, &nf, &it, &used) != 3) return fprintf(stderr, "bad --variants '%s'\n", variants), 2;
+        if (sscanf(q, "%d:%d:%d%n", &k, &nf, &it, &used) != 3 || k < 2 || nf < 1 || it < 0)
+            return fprintf(stderr, "bench mwp: --variants needs K:NF:IT,... (got '%s')\n", variants), 2;
         var[nvar].p = fmap_mwp_defaults();
         var[nvar].p.k = k, var[nvar].p.n_scales = nf, var[nvar].p.iters = it;
         snprintf(var[nvar].name, sizeof var[nvar].name, "mwp_%d_%d_%d", k, nf, it);

@@ -8,17 +8,9 @@
 #  - K outside [2, model.k_eig], --fmap-k without --model and a bad eval.fmap_k are refused
 #    with exit 2 and a message naming the option or key.
 set -euo pipefail
-DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
-SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
-T=$(mktemp -d /tmp/dfm_fmap_k.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export OMP_NUM_THREADS=1 DFM_CACHE="$T/cache"
-fail() { echo "FAIL: $*"; exit 1; }
-
-"$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-. "$SRC/tests/train/tiny_config.sh"
-tiny_config "$T/cfg.yaml" "$T/data" wks "n_descr: 16"
+. "$(dirname "$0")/common.sh"
+test_workdir fmap_k
+tiny_demo wks "n_descr: 16"
 cat >> "$T/cfg.yaml" <<CFG
 loss:
   type: unsupervised

@@ -4,21 +4,17 @@
 # as an uninterrupted run. Exercises dropout, random rotations and descriptor sampling, and
 # (second part) validation with its best checkpoint.
 set -euo pipefail
-DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
-SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
+. "$(dirname "$0")/common.sh"
 PY=/usr/bin/python3
 [ -x "$PY" ] || { echo "SKIPPED: $PY missing (needed to compare checkpoints)"; exit 77; }
-T=$(mktemp -d /tmp/dfm_resume.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} DFM_CACHE="$T/cache"
+threads=${OMP_NUM_THREADS:-1}  # this test follows the caller's thread count
+test_workdir resume
+export OMP_NUM_THREADS=$threads
 STEPS=20
 [ -n "${DFM_SANITIZER:-}" ] && STEPS=12
 # The loss log without its (timing) seconds column: the columns move as loss terms are added.
 no_seconds() { awk -F, -v OFS=, 'NR == 1 { for (i = 1; i <= NF; i++) if ($i == "seconds") c = i } { $c = ""; print }' "$1"; }
-"$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-. "$SRC/tests/train/tiny_config.sh"
-tiny_config "$T/cfg.yaml" "$T/data" xyz
+tiny_demo xyz
 cat >> "$T/cfg.yaml" <<CFG
 loss:
   type: unsupervised

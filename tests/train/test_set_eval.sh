@@ -7,17 +7,9 @@
 #  - keys outside eval, bad values, a missing file and a corrupt checkpoint are refused with a
 #    message and a non-zero exit, and the checkpoint is left as it was.
 set -euo pipefail
-DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
-SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
-T=$(mktemp -d /tmp/dfm_set_eval.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export OMP_NUM_THREADS=1 DFM_CACHE="$T/cache"
-fail() { echo "FAIL: $*"; exit 1; }
-
-"$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-. "$SRC/tests/train/tiny_config.sh"
-tiny_config "$T/cfg.yaml" "$T/data" wks "n_descr: 16"
+. "$(dirname "$0")/common.sh"
+test_workdir set_eval
+tiny_demo wks "n_descr: 16"
 cat >> "$T/cfg.yaml" <<CFG
 train:
   steps: 4

@@ -7,8 +7,7 @@
 # Skipped when mpirun is missing or dfm was built without MPI, except under CI=true (.ci/run
 # installs Open MPI through tools/install-deps.sh), where that is a failure.
 set -euo pipefail
-DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
-SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "$0")/../.." && pwd)}
+. "$(dirname "$0")/common.sh"
 PY=/usr/bin/python3
 skip() {
   if [ "${CI:-}" = true ]; then echo "$1; CI=true: failing"; exit 1; fi
@@ -16,10 +15,7 @@ skip() {
 }
 command -v mpirun >/dev/null || skip "mpirun missing (apt-get install openmpi-bin libopenmpi-dev, then rebuild)"
 [ -x "$PY" ] || skip "$PY missing (needed to compare checkpoints)"
-T=$(mktemp -d /tmp/dfm_mpi.XXXXXX)
-trap 'rm -rf "$T"' EXIT
-cd "$T"
-export OMP_NUM_THREADS=1 DFM_CACHE="$T/cache"
+test_workdir mpi
 # Open MPI refuses root unless told.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # Under the sanitizers, no leak check for the MPI runs (Open MPI's own allocations at exit); the
@@ -30,9 +26,7 @@ MPI_ENV=()
 MPIRUN=(env "${MPI_ENV[@]}" mpirun --oversubscribe -np 2 --mca btl self,vader --mca mpi_yield_when_idle 1)
 STEPS=8
 [ -n "${DFM_SANITIZER:-}" ] && STEPS=4
-"$DFM" demo-data "$T/data" --shapes 6 --train 4 >/dev/null
-. "$SRC/tests/train/tiny_config.sh"
-tiny_config "$T/cfg.yaml" "$T/data" xyz
+tiny_demo xyz
 cat >> "$T/cfg.yaml" <<CFG
 loss:
   type: unsupervised
