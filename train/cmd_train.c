@@ -284,12 +284,14 @@ int cmd_train(int argc, char **argv) {
         dfm_error_set(&err, "out of memory (optimiser)");
         goto done;
     }
-    if (resume) {
+    if (resume) {  // the run's own state, train.init included
         if (checkpoint_load(resume, &net.params, &opt, &info, &err)) goto done;
         if (info.n_rng != 8) {
             dfm_error_set(&err, "checkpoint %s: RNG state has %d words, a training checkpoint has 8", resume, info.n_rng);
             goto done;
         }
+    } else if (cfg.train.init[0] && pipeline_net_init_from(&net, &cfg, cfg.train.init, &err)) {
+        goto done;
     }
     // Data: "demo" means the procedural dataset, generated once into the run directory.
     if (!strcmp(cfg.data.dir, "demo")) {
@@ -393,6 +395,7 @@ int cmd_train(int argc, char **argv) {
     }
     printf("model: DiffusionNet %d blocks, width %d, %zu parameters; %ld steps (%d ordered pairs per epoch)\n",
            cfg.model.n_blocks, cfg.model.width, params_count(&net.params), total, n_pairs);
+    if (cfg.train.init[0] && !resume) printf("weights: from %s (train.init), a new optimiser\n", cfg.train.init);
     if (cfg.train.batch > 1 || dist.size > 1)
         printf("batch: %d pairs per step over %d rank%s of %d threads\n", cfg.train.batch, dist.size,
                dist.size > 1 ? "s" : "", omp_get_max_threads());

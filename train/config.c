@@ -118,6 +118,7 @@ static const Field BASE_FIELDS[] = {
     STR("train", "out_dir", train.out_dir),
     BOOLF("train", "augment", train.augment),
     ENUM("train", "augment_axis", train.augment_axis, AXIS_NAMES),
+    QUIET_STR("train", "init", train.init),
     NUM("eval", "zoomout", K_KRANGE, eval.zoomout_k0, FMAP_ZOOMOUT_K_MIN, FMAP_ZOOMOUT_K_MAX),
     QUIET_ENUM("eval", "pointmap", eval.pointmap, POINTMAP_NAMES),
     QUIET_NUM("eval", "every", K_INT, eval.every, 0, 1e9),

@@ -18,11 +18,12 @@
 //           orient_wks, w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
 //   train:  steps, epochs, batch, checkpoint_every, seed, threads, log_every, out_dir, augment,
-//           augment_axis
+//           augment_axis, init
 //   eval:   zoomout ("K0:K1" or ""), every, val_pairs
 // config_to_yaml prints every key, except the validation keys (data.val_list, data.val_last,
-// eval.every, eval.val_pairs) while they are at their defaults (no validation) and train.batch
-// while it is 1 (so configs and checkpoints of one pair per step read as before it existed).
+// eval.every, eval.val_pairs) while they are at their defaults (no validation), train.init while
+// it is "" and train.batch while it is 1 (so configs and checkpoints from before these keys
+// read as they did).
 #ifndef DFM_TRAIN_CONFIG_H
 #define DFM_TRAIN_CONFIG_H
 
@@ -114,6 +115,9 @@ typedef struct DfmConfig {
         bool augment;          // random rotation per shape per step (xyz input)
         int augment_axis;      // CfgAxis: any (uniform in SO(3)) or about one axis only (the up axis
                                // of upright data keeps "up" and varies the heading)
+        char init[DFM_CFG_STR];  // a checkpoint whose weights the network starts from (fine-tuning;
+                                 // its model section must match, dropout aside); "" = random
+                                 // weights drawn with seed
     } train;
     struct {
         int zoomout_k0, zoomout_k1;  // 0, 0 = no ZoomOut

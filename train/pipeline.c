@@ -355,6 +355,44 @@ int pipeline_zoomout_check(const DfmConfig *cfg, int k0, int k1, DfmError *err) 
     return 0;
 }
 
+int pipeline_net_init_from(DiffusionNet *net, const DfmConfig *cfg, const char *path, DfmError *err) {
+    char *yaml = NULL;
+    if (checkpoint_read_config(path, &yaml, err)) return -1;
+    DfmConfig *src = malloc(sizeof *src);  // large (its strings): not on the stack
+    if (!src) {
+        free(yaml);
+        return dfm_error_set(err, "out of memory (train.init %s)", path);
+    }
+    config_defaults(src);
+    DfmError e = {0};
+    int rc = config_load_string(src, yaml, strlen(yaml), path, &e);
+    free(yaml);
+    if (rc) {
+        free(src);
+        return dfm_error_set(err, "train.init: the config stored in %s: %s", path, e.msg);
+    }
+    const struct { const char *key; int have, want; } keys[] = {
+        {"width", src->model.width, cfg->model.width},
+        {"n_blocks", src->model.n_blocks, cfg->model.n_blocks},
+        {"mlp_hidden", src->model.mlp_hidden, cfg->model.mlp_hidden},
+        {"out_features", src->model.out_features, cfg->model.out_features},
+        {"k_eig", src->model.k_eig, cfg->model.k_eig},
+        {"n_descr", src->model.n_descr, cfg->model.n_descr},
+    };
+    rc = 0;
+    if (src->model.input != cfg->model.input)
+        rc = dfm_error_set(err, "train.init %s: its model.input is %s, this config's %s (the network reads other inputs)",
+                           path, config_input_name(src->model.input), config_input_name(cfg->model.input));
+    for (size_t i = 0; !rc && i < sizeof keys / sizeof keys[0]; i++)
+        if (keys[i].have != keys[i].want)
+            rc = dfm_error_set(err, "train.init %s: its model.%s is %d, this config's %d (the model sections must agree)",
+                               path, keys[i].key, keys[i].have, keys[i].want);
+    free(src);
+    if (rc) return -1;
+    if (checkpoint_load(path, &net->params, NULL, NULL, &e)) return dfm_error_set(err, "train.init: %s", e.msg);
+    return 0;
+}
+
 int pipeline_model_open(PipelineModel *m, const char *ckpt, DfmError *err) {
     memset(m, 0, sizeof *m);
     graph_init(&m->g, 0, 1);

@@ -150,6 +150,15 @@ AdamConfig pipeline_adam_config(const DfmConfig *cfg, long total_steps);
 // start at or below fmap.k and end at or below model.k_eig. Returns 0 or -1 with err.
 int pipeline_zoomout_check(const DfmConfig *cfg, int k0, int k1, DfmError *err);
 
+// Starts a network from a trained checkpoint's weights (train.init: fine-tuning, or a larger
+// functional map trained from a smaller one's network). The checkpoint's stored model section
+// must equal cfg's, dropout aside (the same inputs, the same shapes: a WKS network is not an
+// HKS one even when the tensors' shapes agree); the optimiser starts afresh.
+// Inputs: net built from cfg (diffusion_net_init); path the checkpoint.
+// Returns 0 with net's weights replaced, or -1 with err naming the file and the first key
+// that differs.
+int pipeline_net_init_from(DiffusionNet *net, const DfmConfig *cfg, const char *path, DfmError *err);
+
 // ---- a trained model for inference (dfm eval, dfm match --model) ----
 
 // The config stored in a checkpoint, the network with its weights and an evaluation-mode
