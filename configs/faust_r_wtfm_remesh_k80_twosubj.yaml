@@ -9,7 +9,9 @@
 #   VAL="tr_reg_060 tr_reg_061 tr_reg_062 tr_reg_063 tr_reg_064 tr_reg_075 tr_reg_076 tr_reg_077 \
 #     tr_reg_078 tr_reg_079" bash tools/make_remesh_mix.sh ../shared/data/FAUST_r \
 #     runs/augdata/faust_r_remesh_mix2
-# Paths are relative to the repository root.
+# Shipped: checkpoints/faust_r_wtfm_remesh_k80_twosubj.safetensors = best.safetensors of this config
+# (seed 1, 1 thread), step 2500, validation 2.718; test 2.023, aniso 2.769. Fine-tuned further by
+# configs/faust_r_wtfm_remesh_k80_twosubj_couple.yaml. Paths are relative to the repository root.
 data:
   dir: runs/augdata/faust_r_remesh_mix2   # made by tools/make_remesh_mix.sh (VAL=..., above)
   train_list: train.txt
