@@ -7,6 +7,7 @@
 #include <cmocka.h>
 
 #include <dirent.h>
+#include <unistd.h>
 #include <string.h>
 
 #include "test_util.h"
@@ -300,6 +301,11 @@ static void test_file(void **state) {
         config_defaults(&c);
         dfm_error_clear(&err);
         if (config_load_file(&c, path, &err)) fail_msg("%s", err.msg);
+        if (c.train.init[0]) {  // a fine-tuned config starts from a checkpoint the repository ships
+            char init[1600];
+            snprintf(init, sizeof init, "%s/%s", test_source_dir(), c.train.init);
+            if (access(init, R_OK)) fail_msg("%s: train.init %s is not in the repository", path, c.train.init);
+        }
         n++;
     }
     closedir(d);
