@@ -7,7 +7,7 @@
 # (README "A validation split with two people").
 # Validation: 2.609 (w_couple 0: 2.684, 3: 2.731; the checkpoint it starts from: 2.718).
 # Shipped: checkpoints/faust_r_wtfm_remesh_k80_twosubj_couple.safetensors = best.safetensors of
-# this config (seed 1, 1 thread), step 1250; test 1.956, aniso 2.687, decimate 2.188, noise 2.105.
+# this config (seed 1, 1 thread), step 1500; test 1.956, aniso 2.687, decimate 2.188, noise 2.105.
 # Data: as configs/faust_r_wtfm_remesh_k80_twosubj.yaml.
 # Paths are relative to the repository root.
 data:
