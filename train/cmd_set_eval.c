@@ -16,6 +16,7 @@
 #include "train/cli_args.h"
 #include "train/commands.h"
 #include "train/config.h"
+#include "train/pipeline.h"
 
 typedef struct EvalSets {
     const char *items[64];
@@ -60,11 +61,10 @@ int cmd_set_eval(int argc, char **argv) {
     if (!sets.n) return cli_usage_error(&cmd, "nothing to set: give --set eval.KEY=VALUE");
     const char *ckpt = pos[0];
     DfmError err = {0};
-    char *yaml = NULL, *new_yaml = NULL;
+    char *new_yaml = NULL;
     int rc = 1;
     DfmConfig cfg;
-    config_defaults(&cfg);
-    if (checkpoint_read_config(ckpt, &yaml, &err) || config_load_string(&cfg, yaml, strlen(yaml), ckpt, &err)) goto done;
+    if (pipeline_checkpoint_config(&cfg, ckpt, &err)) goto done;
     for (int i = 0; i < sets.n; i++)
         if (config_set(&cfg, sets.items[i], &err)) {
             rc = 2;
@@ -86,7 +86,6 @@ int cmd_set_eval(int argc, char **argv) {
     rc = 0;
 done:
     if (rc) fprintf(stderr, "dfm set-eval: %s\n", err.msg);
-    free(yaml);
     free(new_yaml);
     return rc;
 }

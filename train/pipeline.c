@@ -355,21 +355,25 @@ int pipeline_zoomout_check(const DfmConfig *cfg, int k0, int k1, DfmError *err) 
     return 0;
 }
 
-int pipeline_net_init_from(DiffusionNet *net, const DfmConfig *cfg, const char *path, DfmError *err) {
+int pipeline_checkpoint_config(DfmConfig *cfg, const char *ckpt, DfmError *err) {
     char *yaml = NULL;
-    if (checkpoint_read_config(path, &yaml, err)) return -1;
-    DfmConfig *src = malloc(sizeof *src);  // large (its strings): not on the stack
-    if (!src) {
-        free(yaml);
-        return dfm_error_set(err, "out of memory (train.init %s)", path);
-    }
-    config_defaults(src);
+    if (checkpoint_read_config(ckpt, &yaml, err)) return -1;
+    config_defaults(cfg);
     DfmError e = {0};
-    int rc = config_load_string(src, yaml, strlen(yaml), path, &e);
+    int rc = config_load_string(cfg, yaml, strlen(yaml), ckpt, &e);
     free(yaml);
+    if (rc) return dfm_error_set(err, "the config stored in %s: %s", ckpt, e.msg);
+    return 0;
+}
+
+int pipeline_net_init_from(DiffusionNet *net, const DfmConfig *cfg, const char *path, DfmError *err) {
+    DfmConfig *src = malloc(sizeof *src);  // large (its strings): not on the stack
+    if (!src) return dfm_error_set(err, "out of memory (train.init %s)", path);
+    DfmError e = {0};
+    int rc = pipeline_checkpoint_config(src, path, &e);
     if (rc) {
         free(src);
-        return dfm_error_set(err, "train.init: the config stored in %s: %s", path, e.msg);
+        return dfm_error_set(err, "train.init: %s", e.msg);
     }
     const struct { const char *key; int have, want; } keys[] = {
         {"width", src->model.width, cfg->model.width},
@@ -398,13 +402,7 @@ int pipeline_model_open(PipelineModel *m, const char *ckpt, DfmError *err) {
     graph_init(&m->g, 0, 1);
     m->g.training = false;
     m->g.record = false;
-    char *yaml = NULL;
-    if (checkpoint_read_config(ckpt, &yaml, err)) return -1;
-    config_defaults(&m->cfg);
-    DfmError e = {0};
-    int rc = config_load_string(&m->cfg, yaml, strlen(yaml), ckpt, &e);
-    free(yaml);
-    if (rc) return dfm_error_set(err, "the config stored in the checkpoint: %s", e.msg);
+    if (pipeline_checkpoint_config(&m->cfg, ckpt, err)) return -1;
     if (pipeline_inference_config(&m->cfg, ckpt, err)) return -1;
     if (m->cfg.train.threads > 0) {
         omp_set_num_threads(m->cfg.train.threads);

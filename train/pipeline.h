@@ -150,6 +150,10 @@ AdamConfig pipeline_adam_config(const DfmConfig *cfg, long total_steps);
 // start at or below fmap.k and end at or below model.k_eig. Returns 0 or -1 with err.
 int pipeline_zoomout_check(const DfmConfig *cfg, int k0, int k1, DfmError *err);
 
+// The config stored in a checkpoint, parsed over the defaults as it was trained (no eval.fmap_k
+// applied: pipeline_inference_config does that). Returns 0, or -1 with err naming the file.
+int pipeline_checkpoint_config(DfmConfig *cfg, const char *ckpt, DfmError *err);
+
 // Starts a network from a trained checkpoint's weights (train.init: fine-tuning, or a larger
 // functional map trained from a smaller one's network). The checkpoint's stored model section
 // must equal cfg's, dropout aside (the same inputs, the same shapes: a WKS network is not an
