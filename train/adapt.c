@@ -72,8 +72,6 @@ int adapt_pair_features(real **A_out, real **B_out, real **Fx_out, real **Fy_out
         *A_out = *B_out = NULL;
         if (Fx_out) free(*Fx_out), *Fx_out = NULL;
         if (Fy_out) free(*Fy_out), *Fy_out = NULL;
-    if (Fx_out) *Fx_out = NULL;
-    if (Fy_out) *Fy_out = NULL;
     }
     return rc;
 }
