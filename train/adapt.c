@@ -14,6 +14,35 @@ int adapt_check(const DfmConfig *cfg, const AdaptParams *p, DfmError *err) {
     return 0;
 }
 
+int adapt_configure(DfmConfig *cfg, const AdaptParams *p, DfmError *err) {
+    if (p->n_loss_set > 0 && p->steps <= 0)
+        return dfm_error_set(err, "--adapt-set %s changes the adaptation's loss, but there is no adaptation: add --adapt N",
+                             p->loss_set[0]);
+    for (int i = 0; i < p->n_loss_set; i++) {
+        if (strncmp(p->loss_set[i], "loss.", 5) != 0)
+            return dfm_error_set(err, "--adapt-set %s: only loss.* keys can be changed for the adaptation "
+                                      "(e.g. loss.sinkhorn_sampling=area)", p->loss_set[i]);
+        DfmError e = {0};
+        if (config_set(cfg, p->loss_set[i], &e)) return dfm_error_set(err, "--adapt-set: %s", e.msg);
+    }
+    if (p->n_loss_set > 0) {
+        DfmError e = {0};
+        if (config_validate(cfg, "--adapt-set", &e)) return dfm_error_set(err, "%s", e.msg);
+    }
+    return adapt_check(cfg, p, err);
+}
+
+int adapt_set_option(const CliOption *o, const char *value, DfmError *err) {
+    AdaptParams *p = o->target;
+    if (p->n_loss_set >= ADAPT_MAX_SET) {
+        dfm_error_set(err, "is given more than %d times", ADAPT_MAX_SET);
+        return -1;
+    }
+    if (!value || !strchr(value, '=')) return -1;
+    p->loss_set[p->n_loss_set++] = value;
+    return 0;
+}
+
 static uint64_t pair_seed(const DfmConfig *cfg, const ShapeData *x, const ShapeData *y) {
     uint64_t h = dfm_hash64(x->shape->name, strlen(x->shape->name), (uint64_t)cfg->train.seed);
     return dfm_hash_combine(h, dfm_hash64(y->shape->name, strlen(y->shape->name), 0x5AD0A7ULL));

@@ -10,16 +10,35 @@
 #ifndef DFM_TRAIN_ADAPT_H
 #define DFM_TRAIN_ADAPT_H
 
+#include "train/cli_args.h"
 #include "train/pipeline.h"
+
+#define ADAPT_MAX_SET 16  // --adapt-set options per command
 
 typedef struct AdaptParams {
     int steps;   // Adam updates on the pair (0: no adaptation)
     double lr;   // constant learning rate; <= 0: the checkpoint's optim.lr
+    // "loss.key=value" overrides of the checkpoint's loss for the adaptation (--adapt-set);
+    // not copied: the strings must outlive the params.
+    const char *loss_set[ADAPT_MAX_SET];
+    int n_loss_set;
 } AdaptParams;
 
 // Checks that a model can be adapted: its loss is unsupervised (the ground truth of a test pair
 // is not used). Returns 0 or -1 with err saying what to do.
 int adapt_check(const DfmConfig *cfg, const AdaptParams *p, DfmError *err);
+
+// Applies p's loss overrides to cfg (config_set, typed and range-checked as in a config file;
+// only loss.* keys, which nothing but the adaptation reads at inference), then adapt_check.
+// Overrides without --adapt are refused (they would change nothing). Returns 0 or -1 with err.
+int adapt_configure(DfmConfig *cfg, const AdaptParams *p, DfmError *err);
+
+#define ADAPT_SET_HELP                                                                         \
+    "change a key of the loss the adaptation uses (repeatable), typed and checked as\n" \
+    "in a config file, e.g. --adapt-set loss.sinkhorn_sampling=area"
+
+// CLI_CALL parser of --adapt-set (cli_args.h): target AdaptParams, appends the value.
+int adapt_set_option(const CliOption *o, const char *value, DfmError *err);
 
 // Fine-tunes m->net on the pair (x, y) for p->steps steps of the model's loss (both directions,
 // as training), extracts the spectral descriptors of both shapes from the adapted network

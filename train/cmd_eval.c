@@ -148,7 +148,7 @@ int cmd_eval(int argc, char **argv) {
     PairsChoice pc = {0};
     CliKRange zr = {0};
     int n_render = 0;
-    AdaptParams adapt = {0, 0};
+    AdaptParams adapt = {0};
     int pointmap = -1;  // --pointmap; -1: the checkpoint's eval.pointmap
     int fmap_k = 0;     // --fmap-k; 0: the checkpoint's (eval.fmap_k, else fmap.k)
     VizPairImageOptions vopt = viz_pair_image_defaults();
@@ -185,6 +185,8 @@ int cmd_eval(int argc, char **argv) {
          .lo = 0, .hi = 100000, .what = "a number of steps in [0, 100000]"},
         {"adapt-lr", 0, CLI_REAL, &adapt.lr, "LR", "its constant learning rate (default: the checkpoint's optim.lr)",
          .lo = 0, .hi = 1, .open = true, .what = "a learning rate in (0, 1)"},
+        {"adapt-set", 0, CLI_CALL, &adapt, "KEY=VALUE", ADAPT_SET_HELP, .call = adapt_set_option,
+         .what = "loss.KEY=VALUE"},
         {"out", 0, CLI_STRING, &out_dir_arg, "DIR",
          "write the point maps (DIR/<src>__<tgt>.map), coloured PLY meshes, errors.csv\n"
          "and the PCK curve (pck.csv, pck.png) into DIR; without --out only errors.csv\n"
@@ -204,7 +206,7 @@ int cmd_eval(int argc, char **argv) {
     const CliCommand cmd = {
         .name = "eval",
         .synopsis = "CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG] [--zoomout K0:K1]\n"
-                    "                [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR]] [--out DIR]\n"
+                    "                [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]] [--out DIR]\n"
                     "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]",
         .about = "Evaluates a checkpoint on pairs of shapes: for each pair both shapes' features from the\n"
                  "trained network, the FM layer, the point map src -> tgt, optional ZoomOut, and the mean\n"
@@ -236,6 +238,11 @@ int cmd_eval(int argc, char **argv) {
         pipeline_model_free(&model);
         return 2;
     }
+    if (adapt_configure(&model.cfg, &adapt, &err)) {  // --adapt-set: loss keys, read by the adaptation only
+        fprintf(stderr, "dfm eval: %s\n", err.msg);
+        pipeline_model_free(&model);
+        return 2;
+    }
     const DfmConfig cfg = model.cfg;
     const bool from_features = cfg.eval.pointmap == CFG_POINTMAP_FEATURES;
     // The config that defines the validation split (--val: the checkpoint's).
@@ -255,11 +262,6 @@ int cmd_eval(int argc, char **argv) {
     if (zr.given) k0 = zr.k0, k1 = zr.k1;
     if (pipeline_zoomout_check(&cfg, k0, k1, &err)) {
         fprintf(stderr, "dfm eval: --zoomout: %s\n", err.msg);
-        pipeline_model_free(&model);
-        return 2;
-    }
-    if (adapt_check(&cfg, &adapt, &err)) {
-        fprintf(stderr, "dfm eval: --adapt: %s\n", err.msg);
         pipeline_model_free(&model);
         return 2;
     }

@@ -114,6 +114,8 @@ int cmd_match(int argc, char **argv) {
          .lo = 0, .hi = 100000, .what = "a number of steps in [0, 100000]"},
         {"adapt-lr", 0, CLI_REAL, &a.adapt.lr, "LR", "its constant learning rate (default: the checkpoint's optim.lr)",
          .lo = 0, .hi = 1, .open = true, .what = "a learning rate in (0, 1)"},
+        {"adapt-set", 0, CLI_CALL, &a.adapt, "KEY=VALUE", ADAPT_SET_HELP, .call = adapt_set_option,
+         .what = "loss.KEY=VALUE"},
         {"zoomout", 0, CLI_KRANGE, &zr, "K0:K1",
          "refine with ZoomOut from K0 to K1 eigenpairs, 2 <= K0 <= K1 <= 1024.\n"
          "--model: K0 <= fmap.k, K1 <= model.k_eig, step 1 as in dfm eval; default the\n"
@@ -176,7 +178,7 @@ int cmd_match(int argc, char **argv) {
     };
     const CliCommand cmd = {
         .name = "match",
-        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
                     "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
                     "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
                     "                 [-v] --out MAP",
@@ -203,8 +205,8 @@ int cmd_match(int argc, char **argv) {
     const char *gt_src = gt[0], *gt_tgt = gt[1];
     a.src = pos[0];
     a.tgt = pos[1];
-    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.pointmap >= 0 || a.fmap_k > 0)) {
-        fprintf(stderr, "dfm match: --adapt, --adapt-lr, --pointmap and --fmap-k are options of a trained network: they go with "
+    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.adapt.n_loss_set > 0 || a.pointmap >= 0 || a.fmap_k > 0)) {
+        fprintf(stderr, "dfm match: --adapt, --adapt-lr, --adapt-set, --pointmap and --fmap-k are options of a trained network: they go with "
                         "--model CKPT\n");
         return 2;
     }

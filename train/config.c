@@ -43,6 +43,7 @@ static const char *const LOSS_NAMES[] = {"unsupervised", "supervised"};
 static const char *const LAYER_NAMES[] = {"geomfmaps", "wtfm"};
 static const char *const POINTMAP_NAMES[] = {"fmap", "features"};
 static const char *const ORIENT_WKS_NAMES[] = {"first_k", "strided"};
+static const char *const SAMPLING_NAMES[] = {"vertex", "area"};
 static const char *const WTFM_SOLVE_NAMES[] = {"paper", "lstsq"};
 static const char *const OPTIM_NAMES[] = {"adam", "adamw"};
 static const char *const SCHED_NAMES[] = {"constant", "step", "cosine"};
@@ -98,6 +99,8 @@ static const Field BASE_FIELDS[] = {
     TERM_NUM("sinkhorn_eps", K_REAL, loss.sinkhorn_eps, 1e-6, 100, "sinkhorn"),
     TERM_NUM("sinkhorn_iters", K_INT, loss.sinkhorn_iters, 0, 10000, "sinkhorn"),
     TERM_NUM("sinkhorn_samples", K_INT, loss.sinkhorn_samples, 0, 1000000, "sinkhorn"),
+    {.section = "loss", .key = "sinkhorn_sampling", .kind = K_ENUM, .offset = OFF(loss.sinkhorn_sampling),
+     .names = SAMPLING_NAMES, .n_names = 2, .term = "sinkhorn", .quiet_default = true},
     ENUM("optim", "type", optim.type, OPTIM_NAMES),
     NUM("optim", "lr", K_REAL, optim.lr, 1e-12, 10),
     NUM("optim", "beta1", K_REAL, optim.beta1, 0, 0.999999),
@@ -206,6 +209,7 @@ void config_defaults(DfmConfig *c) {
     c->loss.sinkhorn_eps = 0.02;  // the WTFM authors' 2σ² with σ = 0.1 on mean-normalised distances
     c->loss.sinkhorn_iters = 10;
     c->loss.sinkhorn_samples = 500;
+    c->loss.sinkhorn_sampling = CFG_SAMPLING_VERTEX;
     c->optim.type = CFG_OPTIM_ADAM;
     c->optim.lr = 1e-3;
     c->optim.beta1 = 0.9;

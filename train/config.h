@@ -15,7 +15,7 @@
 //   fmap:   k, mu, mask, both_directions, layer, wtfm_scales, wtfm_solve
 //   loss:   type, then per term of LOSS_TERMS (loss_terms.h) its weight and parameters:
 //           w_bij, w_orth, w_lap, w_pre, sub_pre, w_sup, w_couple, tau, couple_samples, w_orient,
-//           orient_wks, w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples
+//           orient_wks, w_sinkhorn, sinkhorn_eps, sinkhorn_iters, sinkhorn_samples, sinkhorn_sampling
 //   optim:  type, lr, beta1, beta2, eps, weight_decay, schedule, step_size, gamma, min_lr
 //   train:  steps, epochs, batch, checkpoint_every, seed, threads, log_every, out_dir, augment,
 //           augment_axis, init
@@ -48,6 +48,10 @@ typedef enum CfgPointmap { CFG_POINTMAP_FMAP, CFG_POINTMAP_FEATURES } CfgPointma
 // configs/smal_r_unsupervised.yaml were trained with (kept so they still reproduce; the same
 // when model.k_eig = fmap.k).
 typedef enum CfgOrientWks { CFG_ORIENT_WKS_FIRST_K, CFG_ORIENT_WKS_STRIDED } CfgOrientWks;
+// How the Sinkhorn term draws its vertex samples (loss.sinkhorn_sampling): uniformly over the
+// vertices (vertex, the WTFM authors' way and the default), or with probability proportional to
+// the vertex areas (area: the same measure on any triangulation, sinkhorn_loss.h).
+typedef enum CfgSampling { CFG_SAMPLING_VERTEX, CFG_SAMPLING_AREA } CfgSampling;
 typedef enum CfgWtfmSolve { CFG_WTFM_SOLVE_PAPER, CFG_WTFM_SOLVE_LSTSQ } CfgWtfmSolve;
 typedef enum CfgAxis { CFG_AXIS_ANY, CFG_AXIS_X, CFG_AXIS_Y, CFG_AXIS_Z } CfgAxis;
 typedef enum CfgLoss { CFG_LOSS_UNSUPERVISED, CFG_LOSS_SUPERVISED } CfgLoss;
@@ -91,7 +95,9 @@ typedef struct DfmConfig {
         int couple_samples;  // couple: vertices sampled per shape per step (1000; 0 = all)
         double sinkhorn_eps;   // sinkhorn: entropic temperature relative to the mean squared distance (0.02)
         int sinkhorn_iters;    // sinkhorn: Sinkhorn iterations (10)
-        int sinkhorn_samples;  // sinkhorn: vertices sampled per shape per step (500; 0 = all, n_x·n_y memory)
+        int sinkhorn_samples;  // sinkhorn: vertices sampled per shape per step (500; 0 = all, n_x·n_y memory;
+                               // with area sampling 0 draws as many samples as the shape has vertices)
+        int sinkhorn_sampling; // sinkhorn: CfgSampling (vertex)
         int orient_wks;        // orient: CfgOrientWks, the descriptors' eigenvector entries (first_k)
     } loss;
     struct {

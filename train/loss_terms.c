@@ -130,7 +130,8 @@ static Tensor *build_orient(const LossTermInputs *in, double w, double *value) {
 }
 
 // The Sinkhorn alignment loss of both maps (sinkhorn_loss.h) on a fresh vertex sample of each
-// shape (drawn from data_rng, kept in the arena for backward): L(C_xy; x, y) + L(C_yx; y, x).
+// shape (drawn from data_rng uniformly over the vertices or by area, loss.sinkhorn_sampling;
+// kept in the arena for backward): L(C_xy; x, y) + L(C_yx; y, x).
 static Tensor *build_sinkhorn(const LossTermInputs *in, double w, double *value) {
     Graph *g = in->g;
     if (g->err.failed) return NULL;
@@ -138,10 +139,21 @@ static Tensor *build_sinkhorn(const LossTermInputs *in, double w, double *value)
     SinkhornShape ss[2];
     for (int t = 0; t < 2; t++) {
         int nv = sd[t]->ops.nv, n = in->cfg->loss.sinkhorn_samples > 0 ? in->cfg->loss.sinkhorn_samples : nv;
-        int *idx = arena_alloc(&g->arena, sizeof(int) * (size_t)nv);
+        int *idx = arena_alloc(&g->arena, sizeof(int) * (size_t)(n > nv ? n : nv));  // area sampling may exceed nv
         if (!idx) return graph_fail(g, "loss sinkhorn", NULL, NULL, "out of memory");
-        int got = fmap_coupling_sample(idx, nv, n, in->data_rng);
-        ss[t] = (SinkhornShape){.basis = pipeline_basis(sd[t]), .samples = idx, .n = got};
+        FmapBasis b = pipeline_basis(sd[t]);
+        int got;
+        if (in->cfg->loss.sinkhorn_sampling == CFG_SAMPLING_AREA) {
+            double *cdf = arena_alloc(&g->arena, sizeof(double) * (size_t)nv);
+            if (!cdf) return graph_fail(g, "loss sinkhorn", NULL, NULL, "out of memory");
+            got = fmap_sample_by_mass(idx, cdf, b.mass, nv, n, in->data_rng);
+            if (got < 0)
+                return graph_fail(g, "loss sinkhorn", NULL, NULL,
+                                  "loss.sinkhorn_sampling = area needs positive finite vertex areas");
+        } else {
+            got = fmap_coupling_sample(idx, nv, n, in->data_rng);
+        }
+        ss[t] = (SinkhornShape){.basis = b, .samples = idx, .n = got};
     }
     double eps = in->cfg->loss.sinkhorn_eps;
     int it = in->cfg->loss.sinkhorn_iters;

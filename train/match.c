@@ -116,7 +116,7 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     if (a->zoom_none) k0 = k1 = 0;
     else if (a->k1 > 0) k0 = a->k0, k1 = a->k1;
     if (pipeline_zoomout_check(cfg, k0, k1, err)) return 2;
-    if (adapt_check(cfg, &a->adapt, err)) return 2;
+    if (adapt_configure(&pm->cfg, &a->adapt, err)) return 2;  // --adapt-set: loss keys only
     const char *paths[2] = {a->src, a->tgt};
     int n = a->one_file ? 1 : 2;
     if (a->src_mesh) {

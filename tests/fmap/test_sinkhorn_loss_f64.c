@@ -295,6 +295,41 @@ static void test_permuted_copy(void **state) {
     free(perm), free(all);
 }
 
+// fmap_sample_by_mass: frequencies proportional to the masses (within 5 standard deviations of
+// the binomial count), a vertex of zero mass never drawn, the same draws from the same seed,
+// bad masses refused.
+static void test_sample_by_mass(void **state) {
+    (void)state;
+    enum { NV = 12, N = 240000 };
+    double mass[NV], cdf[NV], sum = 0;
+    for (int i = 0; i < NV; i++) sum += mass[i] = i == 5 ? 0.0 : 0.25 + (double)(i * i % 7);
+    static int idx[N], idx2[N];
+    Rng rng;
+    rng_seed(&rng, 21);
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, mass, NV, N, &rng), N);
+    long count[NV] = {0};
+    for (int s = 0; s < N; s++) {
+        assert_true(idx[s] >= 0 && idx[s] < NV);
+        count[idx[s]]++;
+    }
+    for (int i = 0; i < NV; i++) {
+        double p = mass[i] / sum, mean = N * p, sd = sqrt(N * p * (1 - p));
+        if (mass[i] == 0) assert_int_equal(count[i], 0);
+        else assert_true(fabs((double)count[i] - mean) < 5 * sd);
+    }
+    rng_seed(&rng, 21);
+    assert_int_equal(fmap_sample_by_mass(idx2, cdf, mass, NV, N, &rng), N);
+    assert_memory_equal(idx, idx2, sizeof idx);
+    // More samples than vertices are fine (with replacement).
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, mass, 3, 50, &rng), 50);
+    double bad[3] = {1, -1, 1}, zero[3] = {0, 0, 0}, nan3[3] = {1, NAN, 1}, inf3[3] = {1, INFINITY, 1};
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, bad, 3, 5, &rng), -1);
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, zero, 3, 5, &rng), -1);
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, nan3, 3, 5, &rng), -1);
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, inf3, 3, 5, &rng), -1);
+    assert_int_equal(fmap_sample_by_mass(idx, cdf, mass, NV, 0, &rng), -1);
+}
+
 static void test_errors(void **state) {
     (void)state;
     Rng rng;
@@ -334,6 +369,7 @@ int main(void) {
         cmocka_unit_test(test_sinkhorn_backward),
         cmocka_unit_test(test_loss_gradcheck),
         cmocka_unit_test(test_permuted_copy),
+        cmocka_unit_test(test_sample_by_mass),
         cmocka_unit_test(test_errors),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -157,6 +157,25 @@ static void test_layer_and_sinkhorn_keys(void **state) {
     assert_true(c.loss.weight[LOSS_SINKHORN] == 2 && c.loss.sinkhorn_eps == 0.05);
     assert_int_equal(c.loss.sinkhorn_iters, 3);
     assert_int_equal(c.loss.sinkhorn_samples, 0);
+    assert_int_equal(c.loss.sinkhorn_sampling, CFG_SAMPLING_VERTEX);
+    // loss.sinkhorn_sampling: printed only when not at its default (configs from before it print
+    // as they did), read back when it is.
+    char *y = config_to_yaml(&c);
+    assert_non_null(y);
+    assert_null(strstr(y, "sinkhorn_sampling"));
+    free(y);
+    if (load(&c, "loss:\n  w_sinkhorn: 1\n  sinkhorn_sampling: area\n", &err)) fail_msg("%s", err.msg);
+    assert_int_equal(c.loss.sinkhorn_sampling, CFG_SAMPLING_AREA);
+    y = config_to_yaml(&c);
+    assert_non_null(y);
+    assert_non_null(strstr(y, "sinkhorn_sampling: area"));
+    DfmConfig back;
+    config_defaults(&back);
+    if (config_load_string(&back, y, strlen(y), "printed", &err)) fail_msg("%s", err.msg);
+    assert_int_equal(back.loss.sinkhorn_sampling, CFG_SAMPLING_AREA);
+    free(y);
+    expect_error("loss:\n  w_sinkhorn: 1\n  sinkhorn_sampling: areas\n",
+                 (const char *const[]){"t.yaml:3", "loss.sinkhorn_sampling", "vertex, area", NULL});
     expect_error("fmap:\n  layer: wavelet\n", (const char *const[]){"t.yaml:2", "fmap.layer", "geomfmaps, wtfm", NULL});
     expect_error("fmap:\n  wtfm_scales: 0\n", (const char *const[]){"t.yaml:2", "fmap.wtfm_scales", "[1, 32]", NULL});
     expect_error("loss:\n  sinkhorn_eps: 0\n", (const char *const[]){"t.yaml:2", "loss.sinkhorn_eps", NULL});

@@ -336,7 +336,7 @@ static void test_step_cache_exact(void **state) {
 // Steps of the paper's setup on demo shapes 0 → 2 with a small network: the WTFM layer (5
 // scales, μ = 0, P ≥ k) and the Sinkhorn term alone; returns the Sinkhorn value of the first
 // and last step.
-static void sinkhorn_steps(const char *dir, int steps, double *first, double *last) {
+static void sinkhorn_steps(const char *dir, int steps, int sampling, double lr, double *first, double *last) {
     char cache[160];
     snprintf(cache, sizeof cache, "%s/cache", dir);
     DfmConfig cfg;
@@ -350,6 +350,7 @@ static void sinkhorn_steps(const char *dir, int steps, double *first, double *la
     cfg.fmap.k = 12, cfg.fmap.mu = 0, cfg.fmap.layer = CFG_LAYER_WTFM;
     cfg.loss.weight[LOSS_BIJ] = cfg.loss.weight[LOSS_ORTH] = cfg.loss.weight[LOSS_LAP] = cfg.loss.weight[LOSS_DESC] = 0;
     cfg.loss.weight[LOSS_SINKHORN] = 1, cfg.loss.sinkhorn_samples = 200;
+    cfg.loss.sinkhorn_sampling = sampling;
     DfmError err = {0};
     Dataset ds;
     OpsProviderCtx pctx;
@@ -359,7 +360,7 @@ static void sinkhorn_steps(const char *dir, int steps, double *first, double *la
     DiffusionNet net;
     if (diffusion_net_init(&net, pipeline_net_config(&cfg), pipeline_input_channels(&cfg), 5, &err)) fail_msg("%s", err.msg);
     AdamConfig ac = adam_default_config();
-    ac.lr = 1e-2;
+    ac.lr = lr;
     Adam opt;
     assert_int_equal(adam_init(&opt, &net.params, ac), 0);
     Graph g;
@@ -390,11 +391,22 @@ static void test_sinkhorn_training(void **state) {
     demo3_write(dir, sizeof dir, "sinkhorn");
     int steps = getenv("DFM_SANITIZER") ? 15 : 60;
     double f1, l1, f2, l2;
-    sinkhorn_steps(dir, steps, &f1, &l1);
-    sinkhorn_steps(dir, steps, &f2, &l2);
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f1, &l1);
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f2, &l2);
     print_message("WTFM layer + Sinkhorn training, %d steps: sinkhorn %.4g -> %.4g\n", steps, f1, l1);
     assert_true(l1 < 0.9 * f1);
     assert_true(f1 == f2 && l1 == l2);
+    // The same with the samples drawn by vertex area (the demo shapes' vertex areas differ 40-fold):
+    // other samples, so another first value, also lowered and also repeated bit for bit. Drawn
+    // with replacement, the samples cover less and the loss is noisier: at the 1e-2 above this
+    // small network's loss climbs again after 45 steps (to 60), at 3e-3 it falls to 12.5.
+    double fa1, la1, fa2, la2;
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa1, &la1);
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa2, &la2);
+    print_message("the same, samples by area: sinkhorn %.4g -> %.4g\n", fa1, la1);
+    assert_true(la1 < 0.9 * fa1);
+    assert_true(fa1 == fa2 && la1 == la2);
+    assert_true(fa1 != f1);
     dir_remove(dir);
 }
 

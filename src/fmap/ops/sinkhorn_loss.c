@@ -174,3 +174,26 @@ static void sinkhorn_loss_backward(Graph *g, TapeEntry *e) {
     real *d = graph_grad(g, c);
     for (size_t q = 0; q < (size_t)ky * kx; q++) d[q] += (real)gc[q];
 }
+
+int fmap_sample_by_mass(int *idx, double *cdf, const double *mass, int nv, int n, Rng *rng) {
+    if (!idx || !cdf || !mass || nv < 1 || n < 1) return -1;
+    double sum = 0;
+    for (int i = 0; i < nv; i++) {
+        if (!(mass[i] >= 0) || !isfinite(mass[i])) return -1;
+        sum += mass[i];
+        cdf[i] = sum;
+    }
+    if (!(sum > 0) || !isfinite(sum)) return -1;
+    for (int s = 0; s < n; s++) {
+        // The first i with cdf[i] > u: a vertex of zero mass is never drawn.
+        double u = rng_uniform(rng) * sum;
+        int lo = 0, hi = nv - 1;
+        while (lo < hi) {
+            int mid = lo + (hi - lo) / 2;
+            if (cdf[mid] > u) hi = mid;
+            else lo = mid + 1;
+        }
+        idx[s] = lo;
+    }
+    return n;
+}

@@ -47,6 +47,7 @@
 
 #include "autograd/graph.h"
 #include "autograd/tensor.h"
+#include "core/rng.h"
 #include "fmap/pointmap.h"  // FmapBasis
 
 // One side: the shape's basis and its vertex sample.
@@ -64,5 +65,17 @@ typedef struct SinkhornShape {
 Tensor *fmap_loss_sinkhorn(Graph *g, Tensor *c, const SinkhornShape *x, const SinkhornShape *y, double eps, int iters);
 
 extern const OpDesc OP_FMAP_LOSS_SINKHORN;  // its tape entries (op.h)
+
+// n vertex ids drawn independently (with replacement) with probability proportional to each
+// vertex's mass: the samples' empirical measure then estimates the surface's area measure
+// whatever the triangulation, so the loss's uniform marginals on them compare two surfaces,
+// not two vertex densities. Drawn uniformly over vertices instead (the authors' way), a mesh
+// nine times denser on its left side puts 90% of its samples there, and entropic OT with
+// uniform marginals must then push that 90% onto a partner whose left side holds 10% of its
+// samples: the loss prefers a distorted map on such pairs.
+// Inputs:  mass (nv) lumped vertex areas, finite, >= 0, with a positive sum; n >= 1; cdf (nv)
+//          caller-allocated scratch.
+// Outputs: idx (n) ids in [0, nv). Returns n, or -1 when the masses are not as required.
+int fmap_sample_by_mass(int *idx, double *cdf, const double *mass, int nv, int n, Rng *rng);
 
 #endif
