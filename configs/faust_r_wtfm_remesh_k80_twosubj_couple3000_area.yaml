@@ -1,6 +1,12 @@
 # FAUST_r, unsupervised: configs/faust_r_wtfm_remesh_k80_twosubj_couple3000.yaml with the
 # Sinkhorn term's vertex samples drawn by area (loss.sinkhorn_sampling: area) instead of
 # uniformly over the vertices: the only difference, so the two compare the sampling.
+# Validation every 250 steps: 2.642, 2.632, 2.595, 2.576, 2.549, 2.517, 2.508, 2.494, 2.485,
+# 2.486, 2.482, 2.481 @3000 (with vertex sampling: 2.678, 2.656, 2.619, 2.596, 2.574, 2.559,
+# 2.539, 2.547, 2.521, 2.523, 2.515, 2.517); one person 2.189, two people 2.744; original meshes
+# 2.219, anisotropic 2.740, mixed 2.482 (vertex: 2.188 / 2.785 / 2.541). Test (reported, not
+# shipped: an ablation): 1.924, aniso 2.620, decimate 2.154, noise 2.080 (vertex: 1.896, 2.628,
+# 2.134, 2.067). 35 min on one core beside a second run, seed 1, 1 thread.
 # Data: as configs/faust_r_wtfm_remesh_k80_twosubj.yaml. Paths are relative to the repository root.
 data:
   dir: runs/augdata/faust_r_remesh_mix2   # tools/make_remesh_mix.sh, as in configs/faust_r_wtfm_remesh_k80_twosubj.yaml

@@ -2,6 +2,12 @@
 # checkpoints/faust_r_wtfm_remesh_k80_twosubj_couple5000.safetensors (the same loss, Adam 2.5e-4
 # cosine over 2000 steps), with the Sinkhorn term's vertex samples drawn by area
 # (loss.sinkhorn_sampling: area).
+# Validation every 250 steps: 2.453, 2.446, 2.431, 2.432, 2.425, 2.424, 2.421 @1750, 2.421
+# (the model it starts from: 2.470; one person 2.134, two people 2.680; original meshes 2.137,
+# anisotropic 2.714, mixed 2.417). 30 min on one core beside a second run, seed 1, 1 thread.
+# Shipped: checkpoints/faust_r_wtfm_remesh_k80_twosubj_couple5000_area2k.safetensors =
+# best.safetensors of this config, step 1750; test 1.854, aniso 2.560, decimate 2.090, noise 2.002.
+# The recommended unsupervised model for humans (README "A validation split with two people").
 # Data: as configs/faust_r_wtfm_remesh_k80_twosubj.yaml. Paths are relative to the repository root.
 data:
   dir: runs/augdata/faust_r_remesh_mix2   # tools/make_remesh_mix.sh, as in configs/faust_r_wtfm_remesh_k80_twosubj.yaml
