@@ -336,7 +336,8 @@ static void test_step_cache_exact(void **state) {
 // Steps of the paper's setup on demo shapes 0 → 2 with a small network: the WTFM layer (5
 // scales, μ = 0, P ≥ k) and the Sinkhorn term alone; returns the Sinkhorn value of the first
 // and last step.
-static void sinkhorn_steps(const char *dir, int steps, int sampling, double lr, double *first, double *last) {
+static void sinkhorn_steps(const char *dir, int steps, int sampling, double lr, double *first, double *last,
+                           double *head, double *tail) {
     char cache[160];
     snprintf(cache, sizeof cache, "%s/cache", dir);
     DfmConfig cfg;
@@ -376,6 +377,11 @@ static void sinkhorn_steps(const char *dir, int steps, int sampling, double lr, 
         assert_true(r.total == sk);
         if (s == 0) *first = sk;
         *last = sk;
+        // The means of the first and the last tenth of the steps (at least one step each).
+        int m = steps / 10 > 0 ? steps / 10 : 1;
+        if (s == 0) *head = *tail = 0;
+        if (s < m) *head += sk / m;
+        if (s >= steps - m) *tail += sk / m;
     }
     graph_free(&g);
     adam_free(&opt);
@@ -390,23 +396,25 @@ static void test_sinkhorn_training(void **state) {
     char dir[128];
     demo3_write(dir, sizeof dir, "sinkhorn");
     int steps = getenv("DFM_SANITIZER") ? 15 : 60;
-    double f1, l1, f2, l2;
-    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f1, &l1);
-    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f2, &l2);
+    double f1, l1, f2, l2, h, t;
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f1, &l1, &h, &t);
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_VERTEX, 1e-2, &f2, &l2, &h, &t);
     print_message("WTFM layer + Sinkhorn training, %d steps: sinkhorn %.4g -> %.4g\n", steps, f1, l1);
     assert_true(l1 < 0.9 * f1);
     assert_true(f1 == f2 && l1 == l2);
     // The same with the samples drawn by vertex area (the demo shapes' vertex areas differ 40-fold):
-    // other samples, so another first value, also lowered and also repeated bit for bit. Drawn
-    // with replacement, the samples cover less and the loss is noisier: at the 1e-2 above this
-    // small network's loss climbs again after 45 steps (to 60), at 3e-3 it falls to 12.5.
-    double fa1, la1, fa2, la2;
-    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa1, &la1);
-    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa2, &la2);
-    print_message("the same, samples by area: sinkhorn %.4g -> %.4g\n", fa1, la1);
-    assert_true(la1 < 0.9 * fa1);
-    assert_true(fa1 == fa2 && la1 == la2);
+    // other samples, so another first value, repeated bit for bit. Drawn with replacement, the
+    // samples cover less and one step's value is noisier (32 -> 35, 22, 24, ... 45 ... 12.5 over
+    // 60 steps at 3e-3; at the 1e-2 above this small network's loss climbs again after 45 steps), so
+    // the descent is judged on the means of the first and the last six steps, in the 60-step run.
+    double fa1, la1, fa2, la2, ha, ta;
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa1, &la1, &ha, &ta);
+    sinkhorn_steps(dir, steps, CFG_SAMPLING_AREA, 3e-3, &fa2, &la2, &h, &t);
+    print_message("the same, samples by area: sinkhorn %.4g -> %.4g (means of the first and last tenth %.4g -> %.4g)\n",
+                  fa1, la1, ha, ta);
+    assert_true(fa1 == fa2 && la1 == la2 && ha == h && ta == t);
     assert_true(fa1 != f1);
+    if (!getenv("DFM_SANITIZER")) assert_true(ta < 0.8 * ha);
     dir_remove(dir);
 }
 
