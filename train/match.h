@@ -30,7 +30,8 @@ typedef struct MatchArgs {
     bool one_file;          // src and tgt are the same file (or the same mesh): prepared once
     const char *model;      // checkpoint, or NULL: axiomatic (unless open_model is set)
     PipelineModel *open_model;  // a model opened by the caller (not owned; pointmap >= 0 sets its
-                                // eval.pointmap, fmap_k > 0 its fmap.k), or NULL
+                                // eval.pointmap, fmap_k > 0 its fmap.k, adapt's loss_set its loss
+                                // keys: they stay set for later calls), or NULL
     int k, k0, k1, step, n_samples;  // k, k0, k1: -1 = not given
     bool zoom_none;         // --zoomout none
     bool verbose;           // -v
