@@ -220,11 +220,14 @@ static int write_vts(const char *path, const int *ids, int n, DfmError *err) {
     return atomic_file_commit(&af, err);
 }
 
-// The ground-truth map's score over all pairs i < j (dfm eval's protocol): mean over pairs.
-// meshes (n), gts (n) (n_gt each). One geodesic table per target at a time (each is about
-// 70 MB on FAUST_r), targets in parallel. Returns 0 or -1.
-static int gt_floor(double *mean_x100, const Mesh *meshes, int *const *gts, int n_gt, int n, DfmError *err) {
-    double *pair_err = calloc((size_t)n * (size_t)n, sizeof *pair_err);  // [i * n + j]
+// The ground-truth map's score over all pairs i < j (dfm eval's protocol): mean over pairs,
+// *gt_x100 for the ground-truth vertex map (fmap_gt_pointmap), *best_x100 for the best vertex
+// map (fmap_best_vertex_map: no vertex map scores lower). meshes (n), gts (n) (n_gt each). One
+// geodesic table per target at a time (each is about 70 MB on FAUST_r), targets in parallel.
+// Returns 0 or -1.
+static int gt_floor(double *gt_x100, double *best_x100, const Mesh *meshes, int *const *gts, int n_gt, int n,
+                    DfmError *err) {
+    double *pair_err = calloc(2 * (size_t)n * (size_t)n, sizeof *pair_err);  // [i * n + j], then best's
     DfmError *errs = calloc((size_t)n, sizeof *errs);
     int *failed = calloc((size_t)n, sizeof *failed);
     if (!pair_err || !errs || !failed) {
@@ -245,7 +248,10 @@ static int gt_floor(double *mean_x100, const Mesh *meshes, int *const *gts, int 
             failed[j] = !p2p ? dfm_error_set(&errs[j], "out of memory")
                              : fmap_gt_pointmap(p2p, meshes[i].nv, gts[i], gts[j], n_gt, meshes[j].nv, &errs[j]) ||
                                    fmap_eval_pair(NULL, &pair_err[(size_t)i * n + j], p2p, meshes[i].nv, gts[i],
-                                                  gts[j], n_gt, &tab, &errs[j]);
+                                                  gts[j], n_gt, &tab, &errs[j]) ||
+                                   fmap_best_vertex_map(p2p, meshes[i].nv, gts[i], gts[j], n_gt, &tab, &errs[j]) ||
+                                   fmap_eval_pair(NULL, &pair_err[(size_t)(n + i) * n + j], p2p, meshes[i].nv,
+                                                  gts[i], gts[j], n_gt, &tab, &errs[j]);
             free(p2p);
         }
         fmap_geo_table_free(&tab);
@@ -253,11 +259,13 @@ static int gt_floor(double *mean_x100, const Mesh *meshes, int *const *gts, int 
     int rc = 0;
     for (int j = 1; j < n && !rc; j++)
         if (failed[j]) rc = dfm_error_set(err, "perturb: ground-truth floor: %s", errs[j].msg);
-    double sum = 0;
+    double sum = 0, sum_best = 0;
     int np = 0;
     for (int i = 0; i < n; i++)
-        for (int j = i + 1; j < n; j++) sum += pair_err[(size_t)i * n + j], np++;
-    *mean_x100 = np ? sum / np : NAN;
+        for (int j = i + 1; j < n; j++)
+            sum += pair_err[(size_t)i * n + j], sum_best += pair_err[(size_t)(n + i) * n + j], np++;
+    *gt_x100 = np ? sum / np : NAN;
+    *best_x100 = np ? sum_best / np : NAN;
     free(pair_err);
     free(errs);
     free(failed);
@@ -367,12 +375,12 @@ static int write_variant(const char *out_dir, PerturbKind kind, const Source *sr
         snprintf(path, sizeof path, "%s/perturb.txt", dir);
         if (!rc) rc = fs_write_atomic(path, opts, (size_t)ol, err);
     }
-    double fl = NAN;
-    if (!rc && floor) rc = gt_floor(&fl, meshes, gt_new, src[0].n_gt, n, err);
+    double fl = NAN, fl_best = NAN;
+    if (!rc && floor) rc = gt_floor(&fl, &fl_best, meshes, gt_new, src[0].n_gt, n, err);
     if (!rc && log) {
         fprintf(log, "%-9s %6d  %5d-%-5d  %9.2f  %9d  %11.3f  %10.3f", kname, n, v_min, v_max, ang_min, below20,
                 tr_sum / n, tr_max);
-        if (floor) fprintf(log, "  %14.3f", fl);
+        if (floor) fprintf(log, "  %14.3f  %14.3f", fl, fl_best);
         fprintf(log, "\n");
     }
     for (int i = 0; i < n; i++) {
@@ -429,17 +437,21 @@ int perturb_dataset_write(const char *src_dir, const char *list, const char *out
     if (!rc && log) {
         fprintf(log, "track: geodesic distance on the new mesh from each template point's ground-truth vertex to its\n"
                      "true position, x100 / sqrt(area): the mean over points (averaged over shapes) and the largest.\n"
-                     "GT floor: the ground-truth vertex map scored like dfm eval, mean over all pairs i < j.\n");
+                     "GT floor: the ground-truth vertex map scored like dfm eval, mean over all pairs i < j;\n"
+                     "best map: the best vertex map (each shared source vertex sent to the 1-median of its points'\n"
+                     "partners), the lowest score any map from vertices to vertices can reach on these pairs.\n");
         fprintf(log, "%-9s %6s  %-11s  %9s  %9s  %11s  %10s%s\n", "variant", "shapes", "vertices", "min angle",
-                "faces<20", "track mean", "track max", floor ? "  GT floor x100" : "");
+                "faces<20", "track mean", "track max", floor ? "  GT floor x100  best map x100" : "");
         if (floor) {
             Mesh *meshes = malloc((size_t)n * sizeof *meshes);
             int **gts = malloc((size_t)n * sizeof *gts);
-            double fl = NAN;
+            double fl = NAN, fl_best = NAN;
             if (!meshes || !gts) rc = dfm_error_set(err, "perturb: out of memory");
             for (int i = 0; i < n && !rc; i++) meshes[i] = src[i].mesh, gts[i] = src[i].gt;
-            if (!rc) rc = gt_floor(&fl, meshes, gts, src[0].n_gt, n, err);
-            if (!rc) fprintf(log, "%-9s %6d  %-11s  %9s  %9s  %11s  %10s  %14.3f\n", "source", n, "", "", "", "", "", fl);
+            if (!rc) rc = gt_floor(&fl, &fl_best, meshes, gts, src[0].n_gt, n, err);
+            if (!rc)
+                fprintf(log, "%-9s %6d  %-11s  %9s  %9s  %11s  %10s  %14.3f  %14.3f\n", "source", n, "", "", "", "", "",
+                        fl, fl_best);
             free(meshes);
             free(gts);
         }

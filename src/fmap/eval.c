@@ -81,6 +81,60 @@ int fmap_gt_pointmap(int *p2p_xy, int nv_x, const int *gt_x, const int *gt_y, in
     return 0;
 }
 
+int fmap_best_vertex_map(int *p2p_xy, int nv_x, const int *gt_x, const int *gt_y, int n, const FmapGeoTable *tab,
+                         DfmError *err) {
+    if (n < 1) return dfm_error_set(err, "fmap_best_vertex_map: no ground-truth points");
+    for (int i = 0; i < n; i++) {
+        if (gt_x[i] < 0 || gt_x[i] >= nv_x || gt_y[i] < 0 || gt_y[i] >= tab->nv)
+            return dfm_error_set(err, "fmap_best_vertex_map: correspondence %d (%d -> %d) outside [0, %d) x [0, %d)",
+                                 i, gt_x[i], gt_y[i], nv_x, tab->nv);
+        if (tab->row_of[gt_y[i]] < 0)
+            return dfm_error_set(err, "fmap_best_vertex_map: target vertex %d is not a source of the geodesic table",
+                                 gt_y[i]);
+    }
+    // The points grouped by source vertex (counting sort): points of vertex v are
+    // order[start[v] .. start[v + 1]).
+    int *start = calloc((size_t)nv_x + 1, sizeof *start);
+    int *order = malloc((size_t)n * sizeof *order);
+    double *acc = malloc((size_t)tab->nv * sizeof *acc);  // (V_y) summed distances of one group
+    if (!start || !order || !acc) {
+        free(start), free(order), free(acc);
+        return dfm_error_set(err, "fmap_best_vertex_map: out of memory");
+    }
+    for (int i = 0; i < n; i++) start[gt_x[i] + 1]++;
+    for (int v = 0; v < nv_x; v++) start[v + 1] += start[v];
+    int *fill = malloc((size_t)nv_x * sizeof *fill);
+    if (!fill) {
+        free(start), free(order), free(acc);
+        return dfm_error_set(err, "fmap_best_vertex_map: out of memory");
+    }
+    memcpy(fill, start, (size_t)nv_x * sizeof *fill);
+    for (int i = 0; i < n; i++) order[fill[gt_x[i]]++] = i;
+    free(fill);
+    for (int v = 0; v < nv_x; v++) {
+        int a = start[v], b = start[v + 1];
+        p2p_xy[v] = gt_y[0];
+        if (a == b) continue;
+        bool one_partner = true;
+        for (int q = a + 1; q < b && one_partner; q++) one_partner = gt_y[order[q]] == gt_y[order[a]];
+        if (one_partner) {  // every point of v agrees: its partner costs 0
+            p2p_xy[v] = gt_y[order[a]];
+            continue;
+        }
+        for (int u = 0; u < tab->nv; u++) acc[u] = 0;
+        for (int q = a; q < b; q++) {
+            const float *row = tab->dist + (size_t)tab->row_of[gt_y[order[q]]] * tab->nv;
+            for (int u = 0; u < tab->nv; u++) acc[u] += row[u];
+        }
+        int best = 0;
+        for (int u = 1; u < tab->nv; u++)
+            if (acc[u] < acc[best]) best = u;
+        p2p_xy[v] = best;
+    }
+    free(start), free(order), free(acc);
+    return 0;
+}
+
 static int cmp_double(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);

@@ -57,6 +57,19 @@ int fmap_eval_pair(double *errors, double *mean_x100, const int *p2p_xy, int nv_
 int fmap_gt_pointmap(int *p2p_xy, int nv_x, const int *gt_x, const int *gt_y, int n, int nv_y,
                      DfmError *err);
 
+// The best vertex map x → y the protocol can score: each vertex of x that some ground-truth
+// points share is sent to the vertex of y with the least summed error over those points (their
+// geodesic 1-median on y under tab's distances), so no map from vertices to vertices scores
+// lower on this pair. It differs from fmap_gt_pointmap only where several points share a
+// source vertex with different partners, which coarse or decimated sources do (the floor of
+// a remeshed set). Vertices of x not in gt_x map to gt_y[0].
+// Inputs:  gt_x, gt_y (n) 0-based; tab for y, built from (at least) the vertices of gt_y.
+// Outputs: p2p_xy (nv_x).
+// Cost: V_y per ground-truth point whose source vertex is shared with another partner.
+// Returns 0, or -1 with err set (index out of range, gt vertex not in the table, memory).
+int fmap_best_vertex_map(int *p2p_xy, int nv_x, const int *gt_x, const int *gt_y, int n, const FmapGeoTable *tab,
+                         DfmError *err);
+
 // PCK curve: pck[t] = fraction of errors (n) ≤ thresholds[t] (nt). Non-decreasing when the
 // thresholds are. Errors are normalised distances (not ×100).
 void fmap_pck(double *pck, const double *errors, long n, const double *thresholds, int nt);

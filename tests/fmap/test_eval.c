@@ -61,6 +61,61 @@ static void test_exact_map_scores_zero(void **state) {
     mesh_free(&m);
 }
 
+// The best vertex map is the minimum over all maps: on a small source (3 vertices, 9 points
+// that share them) onto an icosphere (42 vertices), every one of the 42^3 vertex maps is scored
+// and none is lower; the ground-truth vertex map is not lower either. Bad input is refused.
+static void test_best_vertex_map_is_optimal(void **state) {
+    (void)state;
+    Mesh m = {0};
+    DfmError err = {0};
+    assert_int_equal(shapes_icosphere(&m, 1, 1.0, &err), 0);
+    assert_int_equal(m.nv, 42);
+    enum { NX = 3, N = 9 };
+    Rng rng;
+    rng_seed(&rng, 7);
+    int gx[N], gy[N];
+    for (int i = 0; i < N; i++) gx[i] = i % NX, gy[i] = (int)rng_below(&rng, (uint64_t)m.nv);
+    FmapGeoTable tab;
+    assert_int_equal(fmap_geo_table_build(&tab, &m, gy, N, &err), 0);
+    int best[NX], q[NX];
+    double e_best, e, e_min = INFINITY;
+    assert_int_equal(fmap_best_vertex_map(best, NX, gx, gy, N, &tab, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e_best, best, NX, gx, gy, N, &tab, &err), 0);
+    for (q[0] = 0; q[0] < m.nv; q[0]++)
+        for (q[1] = 0; q[1] < m.nv; q[1]++)
+            for (q[2] = 0; q[2] < m.nv; q[2]++) {
+                assert_int_equal(fmap_eval_pair(NULL, &e, q, NX, gx, gy, N, &tab, &err), 0);
+                if (e < e_min) e_min = e;
+            }
+    fprintf(stderr, "best vertex map %.6f, brute-force minimum over 42^3 maps %.6f\n", e_best, e_min);
+    assert_true(e_best > 0);  // three partners per vertex on a sphere: no map is exact
+    assert_true(fabs(e_best - e_min) <= 1e-9 * e_min);
+    int gtmap[NX];
+    assert_int_equal(fmap_gt_pointmap(gtmap, NX, gx, gy, N, m.nv, &err), 0);
+    assert_int_equal(fmap_eval_pair(NULL, &e, gtmap, NX, gx, gy, N, &tab, &err), 0);
+    assert_true(e >= e_best);
+    // A source vertex whose points all have one partner keeps it; one without points gets gy[0].
+    int gx2[3] = {0, 0, 1}, gy2[3] = {gy[4], gy[4], gy[5]}, b2[NX];
+    assert_int_equal(fmap_best_vertex_map(b2, NX, gx2, gy2, 3, &tab, &err), 0);
+    assert_int_equal(b2[0], gy[4]);
+    assert_int_equal(b2[1], gy[5]);
+    assert_int_equal(b2[2], gy2[0]);
+    // Bad input: a source vertex out of range, a partner that is not a row of the table.
+    gx2[1] = NX;
+    assert_int_equal(fmap_best_vertex_map(b2, NX, gx2, gy2, 3, &tab, &err), -1);
+    assert_non_null(strstr(err.msg, "outside"));
+    dfm_error_clear(&err);
+    gx2[1] = 0;
+    int other = 0;
+    while (tab.row_of[other] >= 0) other++;
+    gy2[2] = other;
+    assert_int_equal(fmap_best_vertex_map(b2, NX, gx2, gy2, 3, &tab, &err), -1);
+    assert_non_null(strstr(err.msg, "not a source of the geodesic table"));
+    dfm_error_clear(&err);
+    fmap_geo_table_free(&tab);
+    mesh_free(&m);
+}
+
 // The ground-truth vertex map of FAUST_r pairs scores about 0.39 (several template points
 // share a vertex, so a vertex map cannot honour all of them). Pairs (i, j) among 080–083.
 static void test_faust_ground_truth_floor(void **state) {
@@ -88,8 +143,13 @@ static void test_faust_ground_truth_floor(void **state) {
             assert_int_equal(fmap_gt_pointmap(gt, m[i].nv, g[i], g[j], n[i], m[j].nv, &err), 0);
             double e;
             assert_int_equal(fmap_eval_pair(NULL, &e, gt, m[i].nv, g[i], g[j], n[i], &tab, &err), 0);
-            fprintf(stderr, "ground-truth vertex map %03d -> %03d: %.3f (x100)\n", 80 + i, 80 + j, e);
+            double eb;  // the best vertex map: no vertex map scores lower (README: 0.350 on the test pairs)
+            assert_int_equal(fmap_best_vertex_map(gt, m[i].nv, g[i], g[j], n[i], &tab, &err), 0);
+            assert_int_equal(fmap_eval_pair(NULL, &eb, gt, m[i].nv, g[i], g[j], n[i], &tab, &err), 0);
+            fprintf(stderr, "ground-truth vertex map %03d -> %03d: %.3f (x100), best vertex map %.3f\n", 80 + i,
+                    80 + j, e, eb);
             assert_true(e > 0.25 && e < 0.55);
+            assert_true(eb <= e && eb > 0.2);
             sum += e, np++;
             free(gt);
         }
@@ -272,6 +332,7 @@ int main(void) {
     g_data = test_data_dir_or_skip();
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_exact_map_scores_zero),
+        cmocka_unit_test(test_best_vertex_map_is_optimal),
         cmocka_unit_test(test_faust_ground_truth_floor),
         cmocka_unit_test(test_faust_mirrored_map),
         cmocka_unit_test(test_pck_monotone),

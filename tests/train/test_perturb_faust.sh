@@ -3,7 +3,7 @@
 # exits 0 and prints its table; the written set passes the independent NumPy/SciPy check
 # (tests/train/ref_perturb_check.py: topology, counts, angles, ground truth carried as
 # documented, aniso vertices on the source surface); dfm eval reads every variant and scores
-# a pair with the shipped unsupervised checkpoint; the command's usage errors.
+# a pair with the shipped unsupervised checkpoint; --floor's two floors; the command's usage errors.
 # Skipped without the data, a failure under CI=true. About 30 s of CPU.
 set -uo pipefail
 DFM_BIN=${DFM_BIN:?DFM_BIN must point to the dfm program}
@@ -55,6 +55,18 @@ if [ -f "$ckpt" ]; then
 else
   echo "FAIL: $ckpt missing"; fails=$((fails+1))
 fi
+
+# --floor on 5 decimated shapes (10 pairs): the ground-truth vertex map's score and the best vertex
+# map's (fmap_best_vertex_map), which no vertex map can beat: 0 < best <= GT floor, and above the
+# clean floor (decimation makes template points share vertices).
+head -n 5 "$tmp/set/decimate/test.txt" > "$tmp/set/decimate/five.txt"
+"$DFM_BIN" perturb "$tmp/set/decimate" --out "$tmp/floor" --list five.txt --variants shuffle --floor \
+  > "$tmp/floor.log" 2>&1; rc=$?
+cat "$tmp/floor.log"
+check "dfm perturb --floor exits 0" [ $rc -eq 0 ]
+check "floor columns: 0.5 < best map <= GT floor < 1.5 on decimated shapes" \
+  awk '$1 == "source" { n++; gt = $(NF - 1); best = $NF } END { exit !(n == 1 && best > 0.5 && best <= gt && gt < 1.5) }' \
+  "$tmp/floor.log"
 
 # Usage errors.
 expect_fail() {  # code pattern args...
