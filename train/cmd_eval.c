@@ -151,6 +151,8 @@ int cmd_eval(int argc, char **argv) {
     AdaptParams adapt = {0};
     int pointmap = -1;  // --pointmap; -1: the checkpoint's eval.pointmap
     int fmap_k = 0;     // --fmap-k; 0: the checkpoint's (eval.fmap_k, else fmap.k)
+    double fmap_mu = -1;     // --fmap-mu; -1: the checkpoint's
+    int fmap_symmetric = -1;  // --fmap-symmetric on|off; -1: the checkpoint's
     VizPairImageOptions vopt = viz_pair_image_defaults();
     const CliOption options[] = {
         {"data", 0, CLI_STRING, &data, "DIR",
@@ -178,6 +180,15 @@ int cmd_eval(int argc, char **argv) {
          "solve the functional map at K x K from the same features (2 <= K <= model.k_eig;\n"
          "default: the checkpoint's eval.fmap_k, else its fmap.k)",
          .lo = 2, .hi = 1024, .what = "a map size in [2, 1024]"},
+        {"fmap-mu", 0, CLI_REAL, &fmap_mu, "MU",
+         "solve the functional map the point map is read from with the regularisation\n"
+         "weight MU (default: the checkpoint's eval.fmap_mu, else its fmap.mu; training and\n"
+         "--adapt keep fmap.mu)",
+         .lo = 0, .hi = 1e6, .what = "a weight in [0, 1e6]"},
+        {"fmap-symmetric", 0, CLI_CALL, &fmap_symmetric, "ON|OFF",
+         "on: the point map's C_tgt->src is the mean of the layer's C_tgt->src and the\n"
+         "transpose of its C_src->tgt (default: the checkpoint's eval.fmap_symmetric)",
+         .call = cli_on_off_option, .what = "on or off"},
         {"adapt", 0, CLI_INT, &adapt.steps, "N",
          "fine-tune a copy of the network on each pair for N steps of the model's\n"
          "unsupervised loss before its map is taken (test-time adaptation; the weights are\n"
@@ -206,7 +217,8 @@ int cmd_eval(int argc, char **argv) {
     const CliCommand cmd = {
         .name = "eval",
         .synopsis = "CHECKPOINT [--data DIR] [--pairs FILE | --test | --val | --val-of CONFIG] [--zoomout K0:K1]\n"
-                    "                [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]] [--out DIR]\n"
+                    "                [--pointmap FROM] [--fmap-k K] [--fmap-mu MU] [--fmap-symmetric ON|OFF]\n"
+                    "                [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]] [--out DIR]\n"
                     "                [--render N [--render-up AXIS] [--render-front SIDE] [--render-width W]]",
         .about = "Evaluates a checkpoint on pairs of shapes: for each pair both shapes' features from the\n"
                  "trained network, the FM layer, the point map src -> tgt, optional ZoomOut, and the mean\n"
@@ -233,7 +245,8 @@ int cmd_eval(int argc, char **argv) {
         return 1;
     }
     if (pointmap >= 0) model.cfg.eval.pointmap = pointmap;
-    if (fmap_k > 0 && pipeline_model_set_fmap_k(&model, fmap_k, &err)) {
+    if ((fmap_k > 0 && pipeline_model_set_fmap_k(&model, fmap_k, &err)) ||
+        pipeline_model_set_fmap_solve(&model, fmap_mu, fmap_symmetric, &err)) {
         fprintf(stderr, "dfm eval: %s\n", err.msg);
         pipeline_model_free(&model);
         return 2;

@@ -108,6 +108,15 @@ int cmd_match(int argc, char **argv) {
          "with --model: solve the model's functional map at K x K from the same features\n"
          "(2 <= K <= model.k_eig; default the checkpoint's eval.fmap_k, else its fmap.k)",
          .lo = 2, .hi = 1024, .what = "a map size in [2, 1024]"},
+        {"fmap-mu", 0, CLI_REAL, &a.fmap_mu, "MU",
+         "with --model: solve the functional map the point map is read from with the\n"
+         "regularisation weight MU (default: the checkpoint's eval.fmap_mu, else its fmap.mu;\n"
+         "--adapt keeps fmap.mu)",
+         .lo = 0, .hi = 1e6, .what = "a weight in [0, 1e6]"},
+        {"fmap-symmetric", 0, CLI_CALL, &a.fmap_symmetric, "ON|OFF",
+         "with --model, on: the point map's C_tgt->src is the mean of the layer's C_tgt->src and the\n"
+         "transpose of its C_src->tgt (default: the checkpoint's eval.fmap_symmetric)",
+         .call = cli_on_off_option, .what = "on or off"},
         {"adapt", 0, CLI_INT, &a.adapt.steps, "N",
          "with --model: fine-tune a copy of the network on this pair for N steps of the\n"
          "model's unsupervised loss first (test-time adaptation; same map as dfm eval --adapt N)",
@@ -178,7 +187,7 @@ int cmd_match(int argc, char **argv) {
     };
     const CliCommand cmd = {
         .name = "match",
-        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--fmap-k K] [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
+        .synopsis = "SRC TGT [--model CKPT [--pointmap FROM] [--fmap-k K] [--fmap-mu MU] [--fmap-symmetric ON|OFF] [--adapt N [--adapt-lr LR] [--adapt-set loss.KEY=VALUE]]] [--zoomout K0:K1] [--k K] [--step S] [--samples N]\n"
                     "                 [--orient W] [--cache DIR] [--no-cache] [--gt SRC_VTS TGT_VTS] [--fmap-out C]\n"
                     "                 [--render PNG [--render-up AXIS] [--render-front SIDE] [--render-width W]]\n"
                     "                 [-v] --out MAP",
@@ -205,8 +214,9 @@ int cmd_match(int argc, char **argv) {
     const char *gt_src = gt[0], *gt_tgt = gt[1];
     a.src = pos[0];
     a.tgt = pos[1];
-    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.adapt.n_loss_set > 0 || a.pointmap >= 0 || a.fmap_k > 0)) {
-        fprintf(stderr, "dfm match: --adapt, --adapt-lr, --adapt-set, --pointmap and --fmap-k are options of a trained network: they go with "
+    if (!a.model && (a.adapt.steps > 0 || a.adapt.lr > 0 || a.adapt.n_loss_set > 0 || a.pointmap >= 0 || a.fmap_k > 0 ||
+                     a.fmap_mu >= 0 || a.fmap_symmetric >= 0)) {
+        fprintf(stderr, "dfm match: --adapt, --adapt-lr, --adapt-set, --pointmap, --fmap-k, --fmap-mu and --fmap-symmetric are options of a trained network: they go with "
                         "--model CKPT\n");
         return 2;
     }

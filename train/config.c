@@ -65,6 +65,7 @@ static const char *const AXIS_NAMES[] = {"any", "x", "y", "z"};
 #define QUIET_ENUM(sec, key_, member, names_) \
     {.section = sec, .key = key_, .kind = K_ENUM, .offset = OFF(member), .names = names_, \
      .n_names = (int)(sizeof names_ / sizeof names_[0]), .quiet_default = true}
+#define QUIET_BOOL(sec, key_, member) {.section = sec, .key = key_, .kind = K_BOOL, .offset = OFF(member), .quiet_default = true}
 #define QUIET_STR(sec, key_, member) {.section = sec, .key = key_, .kind = K_STR, .offset = OFF(member), .quiet_default = true}
 
 // Every key but the loss terms' weights, which come from LOSS_TERMS (field_table).
@@ -127,6 +128,8 @@ static const Field BASE_FIELDS[] = {
     QUIET_NUM("eval", "every", K_INT, eval.every, 0, 1e9),
     QUIET_NUM("eval", "val_pairs", K_INT, eval.val_pairs, 0, 1e9),
     QUIET_NUM("eval", "fmap_k", K_INT, eval.fmap_k, 0, 1024),
+    QUIET_NUM("eval", "fmap_mu", K_REAL, eval.fmap_mu, -1, 1e6),
+    QUIET_BOOL("eval", "fmap_symmetric", eval.fmap_symmetric),
 };
 static const char *const SECTIONS[] = {"data", "model", "fmap", "loss", "optim", "train", "eval"};
 #define N_SECTIONS (int)(sizeof SECTIONS / sizeof SECTIONS[0])
@@ -196,6 +199,7 @@ void config_defaults(DfmConfig *c) {
     // GeomFmaps layer.
     c->fmap.k = 30;
     c->fmap.mu = 1e-3;
+    c->eval.fmap_mu = -1;  // fmap.mu
     c->fmap.mask = CFG_MASK_LAPLACIAN;
     c->fmap.both_directions = true;
     c->fmap.layer = CFG_LAYER_GEOMFMAPS;
@@ -697,6 +701,14 @@ int config_validate(const DfmConfig *c, const char *name, DfmError *err) {
     if (c->eval.fmap_k == 1 || c->eval.fmap_k > c->model.k_eig)
         return dfm_error_set(err, "config %s: eval.fmap_k = %d: the map at inference needs 2 <= k <= model.k_eig = %d "
                                   "(or 0: fmap.k)", name, c->eval.fmap_k, c->model.k_eig);
+    if (c->eval.fmap_mu < 0 && c->eval.fmap_mu != -1)
+        return dfm_error_set(err, "config %s: eval.fmap_mu = %g: the regularisation weight at inference must be >= 0 "
+                                  "(or -1: fmap.mu)", name, c->eval.fmap_mu);
+    if (c->fmap.layer == CFG_LAYER_WTFM && c->fmap.wtfm_solve == CFG_WTFM_SOLVE_PAPER && c->eval.fmap_mu == 0 &&
+        c->model.out_features < c->fmap.k)
+        return dfm_error_set(err, "config %s: eval.fmap_mu = 0 with fmap.layer = wtfm and fmap.wtfm_solve = paper needs "
+                                  "model.out_features (%d) >= fmap.k (%d); set eval.fmap_mu > 0", name,
+                             c->model.out_features, c->fmap.k);
     if (c->eval.zoomout_k1 > c->model.k_eig)
         return dfm_error_set(err, "config %s: eval.zoomout = %d:%d needs %d eigenpairs but model.k_eig = %d", name,
                              c->eval.zoomout_k0, c->eval.zoomout_k1, c->eval.zoomout_k1, c->model.k_eig);

@@ -135,6 +135,12 @@ typedef struct DfmConfig {
         int fmap_k;      // the functional map's size at inference (dfm eval, dfm match --model, the
                          // validation of dfm train): the FM layer solved at this k from the same
                          // features; 0 = fmap.k (pipeline_inference_config)
+        double fmap_mu;  // the FM layer's regularisation weight when the point map is read off C
+                         // (dfm eval, dfm match --model, the validation of dfm train); -1 = fmap.mu.
+                         // Training and test-time adaptation keep fmap.mu (pipeline_pair_pointmap)
+        bool fmap_symmetric;  // the point map's C_tgt→src is the mean of the layer's C_tgt→src and
+                              // the transpose of its C_src→tgt (for an isometry, each other's
+                              // adjoint); false: C_tgt→src alone
     } eval;
 } DfmConfig;
 

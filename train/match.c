@@ -9,7 +9,7 @@
 #include "geom/op_cache.h"
 
 MatchArgs match_args_defaults(void) {
-    return (MatchArgs){.pointmap = -1, .k = -1, .k0 = -1, .k1 = -1, .step = 5,
+    return (MatchArgs){.pointmap = -1, .fmap_mu = -1, .fmap_symmetric = -1, .k = -1, .k0 = -1, .k1 = -1, .step = 5,
                        .w_orient = fmap_axiomatic_defaults().w_orient, .mwp_params = fmap_mwp_defaults()};
 }
 
@@ -110,6 +110,7 @@ static int run_model(Matched *m, const MatchArgs *a, DfmError *err) {
     }
     if (a->pointmap >= 0) pm->cfg.eval.pointmap = a->pointmap;
     if (a->fmap_k > 0 && pipeline_model_set_fmap_k(pm, a->fmap_k, err)) return 2;
+    if (pipeline_model_set_fmap_solve(pm, a->fmap_mu, a->fmap_symmetric, err)) return 2;
     const DfmConfig *cfg = &pm->cfg;
     const bool from_features = cfg->eval.pointmap == CFG_POINTMAP_FEATURES;
     int k0 = cfg->eval.zoomout_k0, k1 = cfg->eval.zoomout_k1;

@@ -30,7 +30,7 @@ typedef struct MatchArgs {
     bool one_file;          // src and tgt are the same file (or the same mesh): prepared once
     const char *model;      // checkpoint, or NULL: axiomatic (unless open_model is set)
     PipelineModel *open_model;  // a model opened by the caller (not owned; pointmap >= 0 sets its
-                                // eval.pointmap, fmap_k > 0 its fmap.k, adapt's loss_set its loss
+                                // eval.pointmap, fmap_k > 0 its fmap.k, fmap_mu and fmap_symmetric its eval keys, adapt's loss_set its loss
                                 // keys: they stay set for later calls), or NULL
     int k, k0, k1, step, n_samples;  // k, k0, k1: -1 = not given
     bool zoom_none;         // --zoomout none
@@ -45,6 +45,8 @@ typedef struct MatchArgs {
     AdaptParams adapt;      // --adapt, --adapt-lr (with --model)
     int pointmap;           // --pointmap (with --model); -1: the checkpoint's eval.pointmap
     int fmap_k;             // --fmap-k (with --model): the map's size; 0: the checkpoint's (eval.fmap_k, else fmap.k)
+    double fmap_mu;         // --fmap-mu (with --model): eval.fmap_mu; -1: the checkpoint's
+    int fmap_symmetric;     // --fmap-symmetric on|off (with --model): 1 or 0; -1: the checkpoint's
 } MatchArgs;
 
 // The defaults of dfm match: no model, k = k0 = k1 = -1 (not given), step 5, the axiomatic

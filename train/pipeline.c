@@ -39,7 +39,13 @@ FmapLayerOptions pipeline_fmap_options(const DfmConfig *cfg) {
 
 Tensor *pipeline_fmap_layer(Graph *g, const DfmConfig *cfg, Tensor *a, Tensor *b, const double *evals_x,
                             const double *evals_y) {
+    return pipeline_fmap_layer_mu(g, cfg, cfg->fmap.mu, a, b, evals_x, evals_y);
+}
+
+Tensor *pipeline_fmap_layer_mu(Graph *g, const DfmConfig *cfg, double mu, Tensor *a, Tensor *b, const double *evals_x,
+                               const double *evals_y) {
     FmapLayerOptions fo = pipeline_fmap_options(cfg);
+    fo.mu = mu;
     if (cfg->fmap.layer != CFG_LAYER_WTFM) return fmap_layer(g, a, b, evals_x, evals_y, fo);
     WtfmLayerOptions wo = {.fm = fo, .n_scales = cfg->fmap.wtfm_scales,
                            .solve = cfg->fmap.wtfm_solve == CFG_WTFM_SOLVE_LSTSQ ? WTFM_SOLVE_LSTSQ : WTFM_SOLVE_PAPER};
@@ -292,12 +298,22 @@ int pipeline_pair_pointmap(int *p2p, double *c_yx, Graph *g, const ShapeData *x,
     g->record = false;
     Tensor *A = graph_const(g, k, P, (real *)A_data);
     Tensor *B = graph_const(g, k, P, (real *)B_data);
-    Tensor *cyx = pipeline_fmap_layer(g, cfg, B, A, y->ops.evals, x->ops.evals);  // (k, k): tgt → src
+    // eval.fmap_mu: the regularisation of the map read here, not of training (or adaptation).
+    double mu = cfg->eval.fmap_mu >= 0 ? cfg->eval.fmap_mu : cfg->fmap.mu;
+    Tensor *cyx = pipeline_fmap_layer_mu(g, cfg, mu, B, A, y->ops.evals, x->ops.evals);  // (k, k): tgt → src
+    // eval.fmap_symmetric: the other direction's C_src→tgt too; for an isometry both are
+    // orthogonal and each is the other's transpose, so their mean halves the noise of either.
+    Tensor *cxy = cyx && cfg->eval.fmap_symmetric ? pipeline_fmap_layer_mu(g, cfg, mu, A, B, x->ops.evals, y->ops.evals)
+                                                  : NULL;  // (k, k): src → tgt
     g->record = rec;
-    if (!cyx) return dfm_error_set(err, "pair %s -> %s: %s", x->shape->name, y->shape->name, g->err.msg);
+    if (!cyx || (cfg->eval.fmap_symmetric && !cxy))
+        return dfm_error_set(err, "pair %s -> %s: %s", x->shape->name, y->shape->name, g->err.msg);
     double *c = malloc(sizeof(double) * (size_t)k * (size_t)k);
     if (!c) return dfm_error_set(err, "out of memory");
     for (int e = 0; e < k * k; e++) c[e] = cyx->data[e];
+    if (cxy)
+        for (int r = 0; r < k; r++)
+            for (int s = 0; s < k; s++) c[r * k + s] = 0.5 * ((double)cyx->data[r * k + s] + (double)cxy->data[s * k + r]);
     FmapBasis bx = pipeline_basis(x), by = pipeline_basis(y);
     int rc;
     if (k1 > 0) {
@@ -424,6 +440,15 @@ int pipeline_model_set_fmap_k(PipelineModel *m, int k, DfmError *err) {
     DfmConfig c = m->cfg;
     c.fmap.k = k;
     if (config_validate(&c, "(with --fmap-k)", err)) return -1;
+    m->cfg = c;
+    return 0;
+}
+
+int pipeline_model_set_fmap_solve(PipelineModel *m, double mu, int symmetric, DfmError *err) {
+    DfmConfig c = m->cfg;
+    if (mu >= 0) c.eval.fmap_mu = mu;
+    if (symmetric >= 0) c.eval.fmap_symmetric = symmetric != 0;
+    if (config_validate(&c, "(with --fmap-mu / --fmap-symmetric)", err)) return -1;
     m->cfg = c;
     return 0;
 }

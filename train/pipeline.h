@@ -29,6 +29,9 @@ FmapLayerOptions pipeline_fmap_options(const DfmConfig *cfg);
 // Inputs: a (k, P) of x, b (k, P) of y, their eigenvalues. Output: C_xy (k, k), or NULL with g->err.
 Tensor *pipeline_fmap_layer(Graph *g, const DfmConfig *cfg, Tensor *a, Tensor *b, const double *evals_x,
                             const double *evals_y);
+// The same layer with the regularisation weight mu instead of fmap.mu (eval.fmap_mu at inference).
+Tensor *pipeline_fmap_layer_mu(Graph *g, const DfmConfig *cfg, double mu, Tensor *a, Tensor *b, const double *evals_x,
+                               const double *evals_y);
 
 // A shape prepared for the network. What each array is, and why some values are held twice:
 //   ops          double, K = model.k_eig. Not a copy: a shallow view of the dataset's
@@ -131,7 +134,9 @@ int pipeline_train_step(Graph *g, DiffusionNet *net, Adam *opt, const DfmConfig 
 // spectral descriptors A (of src) and B (of tgt), both (k, P) row-major: the FM layer gives
 // C_tgt→src (k, k), the point map sends each src vertex to the tgt vertex whose row of
 // Φ_tgt C_tgt→srcᵀ is nearest to its row of Φ_src (pointmap.h); with k1 > 0, ZoomOut from the
-// top-left k0 block up to k1. With eval.pointmap: features, from the features Fx (V_src, P) and
+// top-left k0 block up to k1. The layer is solved with eval.fmap_mu when that is set (else
+// fmap.mu); with eval.fmap_symmetric, C_tgt→src is the mean of the layer's C_tgt→src and the
+// transpose of its C_src→tgt. With eval.pointmap: features, from the features Fx (V_src, P) and
 // Fy (V_tgt, P) (pipeline_pointmap_from_features); ZoomOut then starts from the k0 × k0
 // functional map of that point map.
 // Inputs: Fx, Fy may be NULL with eval.pointmap: fmap.
@@ -190,6 +195,10 @@ int pipeline_inference_config(DfmConfig *cfg, const char *name, DfmError *err);
 // Solves the model's maps at k (dfm eval / match --fmap-k): 2 <= k <= model.k_eig. Returns 0 or
 // -1 with err.
 int pipeline_model_set_fmap_k(PipelineModel *m, int k, DfmError *err);
+// Sets how the model's point map is solved (dfm eval / match --fmap-mu, --fmap-symmetric):
+// mu >= 0 sets eval.fmap_mu (-1: unchanged), symmetric 0 or 1 sets eval.fmap_symmetric (-1:
+// unchanged). Returns 0 or -1 with err when the result is not a valid config.
+int pipeline_model_set_fmap_solve(PipelineModel *m, double mu, int symmetric, DfmError *err);
 void pipeline_model_free(PipelineModel *m);
 
 // The spectral descriptors A = Φ_kᵀ M F (fmap.k, model.out_features) of a prepared shape and,

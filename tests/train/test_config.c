@@ -182,6 +182,31 @@ static void test_layer_and_sinkhorn_keys(void **state) {
     // The paper's solve without a regulariser needs P >= k.
     expect_error("model:\n  out_features: 20\nfmap:\n  k: 30\n  layer: wtfm\n  mu: 0\n",
                  (const char *const[]){"out_features (20) >= fmap.k (30)", NULL});
+    // eval.fmap_mu and eval.fmap_symmetric: quiet at their defaults (-1: fmap.mu; false), printed
+    // and read back when set; a negative weight other than -1, a non-boolean, and mu 0 where
+    // the paper's solve needs P >= k are refused.
+    config_defaults(&c);
+    assert_true(c.eval.fmap_mu == -1 && !c.eval.fmap_symmetric);
+    y = config_to_yaml(&c);
+    assert_non_null(y);
+    assert_null(strstr(y, "fmap_mu"));
+    assert_null(strstr(y, "fmap_symmetric"));
+    free(y);
+    if (load(&c, "eval:\n  fmap_mu: 1.0e-4\n  fmap_symmetric: true\n", &err)) fail_msg("%s", err.msg);
+    assert_true(c.eval.fmap_mu == 1e-4 && c.eval.fmap_symmetric);
+    y = config_to_yaml(&c);
+    assert_non_null(y);
+    assert_non_null(strstr(y, "fmap_mu: "));
+    assert_non_null(strstr(y, "fmap_symmetric: true"));
+    config_defaults(&back);
+    if (config_load_string(&back, y, strlen(y), "printed", &err)) fail_msg("%s", err.msg);
+    assert_true(back.eval.fmap_mu == 1e-4 && back.eval.fmap_symmetric);
+    free(y);
+    expect_error("eval:\n  fmap_mu: -0.5\n", (const char *const[]){"eval.fmap_mu", "-1: fmap.mu", NULL});
+    expect_error("eval:\n  fmap_mu: -2\n", (const char *const[]){"t.yaml:2", "eval.fmap_mu", NULL});
+    expect_error("eval:\n  fmap_symmetric: maybe\n", (const char *const[]){"t.yaml:2", "eval.fmap_symmetric", NULL});
+    expect_error("model:\n  out_features: 20\nfmap:\n  k: 30\n  layer: wtfm\neval:\n  fmap_mu: 0\n",
+                 (const char *const[]){"eval.fmap_mu = 0", "out_features (20) >= fmap.k (30)", NULL});
 }
 
 static void test_set(void **state) {

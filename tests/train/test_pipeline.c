@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "fmap/eval.h"
+#include "fmap/pointmap.h"
 #include "test_util.h"
 #include "train/checkpoint.h"
 #include "train/config.h"
@@ -241,6 +242,94 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
     pipeline_shape_release(&x, &prov);
     pipeline_shape_release(&y, &prov);
     dataset_free(&ds, &prov);
+}
+
+// How the point map's C is solved at inference (eval.fmap_mu, eval.fmap_symmetric): fmap_mu
+// equal to fmap.mu changes nothing; another value gives the C of a model trained with that
+// fmap.mu, bit for bit; symmetric gives the mean of C_y→x and the transpose of the swapped
+// pair's C_x→y, and the map read off that mean.
+static void test_fmap_solve_at_inference(void **state) {
+    (void)state;
+    char dir[128], cache[160];
+    DemoDataOptions opt = demo3_write(dir, sizeof dir, "solve");
+    snprintf(cache, sizeof cache, "%s/cache", dir);
+    DfmError err = {0};
+    DfmConfig cfg;
+    config_defaults(&cfg);
+    cfg.model.k_eig = 40;
+    cfg.fmap.k = 20;
+    enum { K = 20 };
+    Dataset ds;
+    OpsProviderCtx pctx;
+    OpsProvider prov;
+    ShapeData x, y;
+    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
+    Mesh mx, my;
+    double *ux, *uy;
+    int *gtmp = malloc(sizeof(int) * (size_t)opt.n_gt);
+    assert_int_equal(demo_shape_generate(&opt, 0, &mx, gtmp, &ux, &err), 0);
+    assert_int_equal(demo_shape_generate(&opt, 2, &my, gtmp, &uy, &err), 0);
+    real *A = spectral_descr(&x, ux), *B = spectral_descr(&y, uy);
+    Graph g;
+    graph_init(&g, 0, 1);
+    g.training = false;
+    int nx = x.ops.nv, ny = y.ops.nv;
+    int *p0 = malloc(sizeof(int) * (size_t)nx), *p1 = malloc(sizeof(int) * (size_t)nx),
+        *pc = malloc(sizeof(int) * (size_t)nx), *pswap = malloc(sizeof(int) * (size_t)ny);
+    double c0[K * K], c1[K * K], cswap[K * K], csym[K * K];
+    for (int layer = 0; layer < 2; layer++) {
+        cfg.fmap.layer = layer ? CFG_LAYER_WTFM : CFG_LAYER_GEOMFMAPS;
+        cfg.fmap.mu = 1e-3;
+        cfg.eval.fmap_mu = -1;
+        cfg.eval.fmap_symmetric = false;
+        assert_int_equal(config_validate(&cfg, "t", &err), 0);
+        if (pipeline_pair_pointmap(p0, c0, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        cfg.eval.fmap_mu = 1e-3;  // = fmap.mu
+        if (pipeline_pair_pointmap(p1, c1, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        assert_memory_equal(c0, c1, sizeof c0);
+        assert_memory_equal(p0, p1, sizeof(int) * (size_t)nx);
+        cfg.eval.fmap_mu = 0.1;  // another weight: the C of fmap.mu = 0.1
+        if (pipeline_pair_pointmap(p1, c1, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        cfg.eval.fmap_mu = -1;
+        cfg.fmap.mu = 0.1;
+        if (pipeline_pair_pointmap(pc, csym, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        assert_memory_equal(c1, csym, sizeof c1);
+        double diff = 0;
+        for (int e = 0; e < K * K; e++) diff = fmax(diff, fabs(c1[e] - c0[e]));
+        assert_true(diff > 1e-4);
+        cfg.fmap.mu = 1e-3;
+        // Symmetric: the mean of C_y→x (c0) and the transpose of the swapped pair's C_x→y.
+        if (pipeline_pair_pointmap(pswap, cswap, &g, &y, &x, B, A, NULL, NULL, P, &cfg, 0, 0, &err))
+            fail_msg("%s", err.msg);
+        cfg.eval.fmap_symmetric = true;
+        if (pipeline_pair_pointmap(p1, csym, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        double dev = 0, asym = 0;
+        for (int r = 0; r < K; r++)
+            for (int c = 0; c < K; c++) {
+                dev = fmax(dev, fabs(csym[r * K + c] - 0.5 * (c0[r * K + c] + cswap[c * K + r])));
+                asym = fmax(asym, fabs(c0[r * K + c] - cswap[c * K + r]));
+            }
+        print_message("layer %s: max |C_sym - mean| = %.3g, max |C_yx - C_xy^T| = %.3g, C(mu 0.1) - C = %.3g\n",
+                      layer ? "wtfm" : "geomfmaps", dev, asym, diff);
+        assert_true(dev <= 1e-6);
+        assert_true(asym > 1e-6);  // the two directions differ, so the mean is a new map
+        FmapBasis bx = pipeline_basis(&x), by = pipeline_basis(&y);
+        if (fmap_pointmap_from_C(pc, csym, K, K, &by, &bx, &err)) fail_msg("%s", err.msg);
+        assert_memory_equal(p1, pc, sizeof(int) * (size_t)nx);
+        cfg.eval.fmap_symmetric = false;
+    }
+    // The config refuses a negative weight other than -1.
+    cfg.eval.fmap_mu = -0.5;
+    assert_int_equal(config_validate(&cfg, "t", &err), -1);
+    assert_non_null(strstr(err.msg, "eval.fmap_mu"));
+    free(p0), free(p1), free(pc), free(pswap), free(A), free(B), free(ux), free(uy), free(gtmp);
+    mesh_free(&mx);
+    mesh_free(&my);
+    graph_free(&g);
+    pipeline_shape_release(&x, &prov);
+    pipeline_shape_release(&y, &prov);
+    dataset_free(&ds, &prov);
+    dir_remove(dir);
 }
 
 static void test_coupling_training(void **state) {
@@ -470,7 +559,8 @@ static void test_orientation_rows(void **state) {
 }
 
 int main(void) {
-    const struct CMUnitTest tests[] = {cmocka_unit_test(test_directions), cmocka_unit_test(test_coupling_training),
+    const struct CMUnitTest tests[] = {cmocka_unit_test(test_directions), cmocka_unit_test(test_fmap_solve_at_inference),
+                                       cmocka_unit_test(test_coupling_training),
                                        cmocka_unit_test(test_step_cache_exact), cmocka_unit_test(test_sinkhorn_training),
                                        cmocka_unit_test(test_orientation_rows)};
     return cmocka_run_group_tests(tests, NULL, NULL);
