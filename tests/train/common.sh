@@ -1,5 +1,5 @@
 # Sourced by the shell tests that train a network (test_resume.sh, test_train_mpi.sh,
-# test_adapt.sh, test_fmap_k.sh, test_set_eval.sh): their set-up and the one small network
+# test_adapt.sh, test_fmap_k.sh, test_set_eval.sh, test_fmap_solve.sh): their set-up and the one small network
 # they all use, so a change to either is made once.
 #
 #   . "$(dirname "$0")/common.sh"
@@ -20,6 +20,11 @@
 #   width 16 with 2 blocks and 16 output features on 24 eigenpairs, INPUT (xyz, hks or wks)
 #   features, a 10 × 10 functional map. Each MODEL_LINE ("key: value") is added to the model
 #   section (e.g. "n_descr: 16"). The caller appends its loss, optim and train sections.
+# tiny_trained STEPS SEED [LOSS_TYPE]
+#   Appends a loss section (type LOSS_TYPE, when given) and a train section (STEPS steps, SEED,
+#   one thread) to T/cfg.yaml, trains it into T/run, and sets CK (T/run/final.safetensors),
+#   a and b (the 5th and 6th shape names; the pair "a b" is written to one.txt) and ext (the
+#   meshes' file extension, for T/data/off/$a.$ext).
 DFM=${DFM_BIN:?DFM_BIN must point at the dfm program}
 SRC=${DFM_SOURCE_DIR:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)}
 
@@ -48,4 +53,19 @@ tiny_config() {
     for line in "$@"; do printf '  %s\n' "$line"; done
     printf 'fmap:\n  k: 10\n'
   } > "$file"
+}
+
+tiny_trained() {
+  local steps=$1 seed=$2 loss=${3:-}
+  {
+    if [ -n "$loss" ]; then printf 'loss:\n  type: %s\n' "$loss"; fi
+    printf 'train:\n  steps: %s\n  seed: %s\n  threads: 1\n' "$steps" "$seed"
+  } >> "$T/cfg.yaml"
+  "$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/run" > "$T/train.log" 2>&1 || { cat "$T/train.log"; fail "train"; }
+  CK="$T/run/final.safetensors"
+  local names
+  names=($(cat "$T/data/train.txt" "$T/data/test.txt"))
+  a=${names[4]} b=${names[5]}
+  ext=$(ls "$T/data/off/" | sed -n "s/^$a\.\(.*\)$/\1/p")
+  printf '%s %s\n' "$a" "$b" > "$T/one.txt"
 }

@@ -12,20 +12,7 @@ set -euo pipefail
 . "$(dirname "$0")/common.sh"
 test_workdir fmap_solve
 tiny_demo wks "n_descr: 16"
-cat >> "$T/cfg.yaml" <<CFG
-loss:
-  type: unsupervised
-train:
-  steps: 6
-  seed: 3
-  threads: 1
-CFG
-"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/run" > train.log 2>&1 || { cat train.log; fail "train"; }
-CK="$T/run/final.safetensors"
-names=($(cat "$T/data/train.txt" "$T/data/test.txt"))
-a=${names[4]} b=${names[5]}
-ext=$(ls "$T/data/off/" | sed -n "s/^$a\.\(.*\)$/\1/p")
-printf '%s %s\n' "$a" "$b" > one.txt
+tiny_trained 6 3 unsupervised
 map() { echo "$1/${a}__${b}.map"; }
 ev() {  # out-dir args...
   local out=$1; shift

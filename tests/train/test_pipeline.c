@@ -86,65 +86,99 @@ static void open_demo_pair(Dataset *ds, OpsProviderCtx *pctx, OpsProvider *prov,
         fail_msg("%s", err.msg);
 }
 
-static void test_directions(void **state) {
-    (void)state;
+// A pair of demo shapes prepared for the pipeline (shapes 0 and 2 of a 3-shape demo set, K = 40
+// eigenpairs, fmap.k = 20, the default layer), their template parameters u (V, 3) regenerated
+// from the same options, and spectral descriptors A, B (k, P) of those parameters.
+typedef struct DemoPair {
     char dir[128], cache[160];
-    DemoDataOptions opt = demo3_write(dir, sizeof dir, "eval");
-    snprintf(cache, sizeof cache, "%s/cache", dir);
-    DfmError err = {0};
+    DemoDataOptions opt;
     DfmConfig cfg;
-    config_defaults(&cfg);
-    cfg.model.k_eig = 40;
-    cfg.fmap.k = 20;
     Dataset ds;
     OpsProviderCtx pctx;
     OpsProvider prov;
     ShapeData x, y;
-    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
-    // Template parameters of the (shuffled) vertices, regenerated from the same options.
     Mesh mx, my;
-    double *ux, *uy;
-    int *gtmp = malloc(sizeof(int) * (size_t)opt.n_gt);
-    assert_int_equal(demo_shape_generate(&opt, 0, &mx, gtmp, &ux, &err), 0);
-    assert_int_equal(demo_shape_generate(&opt, 2, &my, gtmp, &uy, &err), 0);
-    assert_int_equal(mx.nv, x.ops.nv);
-    real *A = spectral_descr(&x, ux), *B = spectral_descr(&y, uy);
+    double *ux, *uy;  // (V, 3) template parameters
+    int *gtmp;
+    real *A, *B;      // (k, P)
     Graph g;
-    graph_init(&g, 0, 1);
-    g.training = false;
+} DemoPair;
+
+static void demo_pair_open(DemoPair *d, const char *tag) {
+    d->opt = demo3_write(d->dir, sizeof d->dir, tag);
+    snprintf(d->cache, sizeof d->cache, "%s/cache", d->dir);
+    DfmError err = {0};
+    config_defaults(&d->cfg);
+    d->cfg.model.k_eig = 40;
+    d->cfg.fmap.k = 20;
+    open_demo_pair(&d->ds, &d->pctx, &d->prov, &d->x, &d->y, d->dir, d->cache, &d->cfg);
+    d->gtmp = malloc(sizeof(int) * (size_t)d->opt.n_gt);
+    assert_int_equal(demo_shape_generate(&d->opt, 0, &d->mx, d->gtmp, &d->ux, &err), 0);
+    assert_int_equal(demo_shape_generate(&d->opt, 2, &d->my, d->gtmp, &d->uy, &err), 0);
+    assert_int_equal(d->mx.nv, d->x.ops.nv);
+    d->A = spectral_descr(&d->x, d->ux);
+    d->B = spectral_descr(&d->y, d->uy);
+    graph_init(&d->g, 0, 1);
+    d->g.training = false;
+}
+
+static void demo_pair_close(DemoPair *d) {
+    free(d->A), free(d->B), free(d->ux), free(d->uy), free(d->gtmp);
+    mesh_free(&d->mx);
+    mesh_free(&d->my);
+    graph_free(&d->g);
+    pipeline_shape_release(&d->x, &d->prov);
+    pipeline_shape_release(&d->y, &d->prov);
+    dataset_free(&d->ds, &d->prov);
+    dir_remove(d->dir);
+}
+
+static void test_directions(void **state) {
+    (void)state;
+    DemoPair d;
+    demo_pair_open(&d, "eval");
+    DfmError err = {0};
+    DfmConfig cfg = d.cfg;
     FmapGeoTable tab;
-    if (fmap_geo_table_build(&tab, &y.shape->mesh, y.shape->gt, y.shape->n_gt, &err)) fail_msg("%s", err.msg);
-    int *p2p = malloc(sizeof(int) * (size_t)x.ops.nv);
+    if (fmap_geo_table_build(&tab, &d.y.shape->mesh, d.y.shape->gt, d.y.shape->n_gt, &err)) fail_msg("%s", err.msg);
+    int *p2p = malloc(sizeof(int) * (size_t)d.x.ops.nv);
     double e_net, e_zoom, e_swapped, e_wtfm;
-    int n = x.shape->n_gt;
+    int n = d.x.shape->n_gt;
     cfg.fmap.layer = CFG_LAYER_WTFM;  // (μ = 1e-3: P = 12 < k = 20)
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_wtfm, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    if (pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, d.B, NULL, NULL, P, &cfg, 0, 0, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_wtfm, p2p, d.x.ops.nv, d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
     cfg.fmap.layer = CFG_LAYER_GEOMFMAPS;
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_net, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 20, 40, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_zoom, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    if (pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, d.B, NULL, NULL, P, &cfg, 0, 0, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_net, p2p, d.x.ops.nv, d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
+    if (pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, d.B, NULL, NULL, P, &cfg, 20, 40, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_zoom, p2p, d.x.ops.nv, d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
     // Descriptors that do not agree: tgt's descriptors replaced by a mirrored template.
-    for (int v = 0; v < my.nv; v++) uy[3 * v] = -uy[3 * v];
-    real *Bm = spectral_descr(&y, uy);
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, Bm, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_swapped, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    for (int v = 0; v < d.my.nv; v++) d.uy[3 * v] = -d.uy[3 * v];
+    real *Bm = spectral_descr(&d.y, d.uy);
+    if (pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, Bm, NULL, NULL, P, &cfg, 0, 0, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_swapped, p2p, d.x.ops.nv, d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
     // eval.pointmap: features, with the template parameters as the features (V, 3): the cosine
     // nearest neighbours of the unit rows (nearly the true map), then ZoomOut from its C.
     double e_feat, e_feat_zoom;
-    real *Fx = malloc(sizeof(real) * 3 * (size_t)mx.nv), *Fy = malloc(sizeof(real) * 3 * (size_t)my.nv);
-    for (int v = 0; v < 3 * mx.nv; v++) Fx[v] = (real)ux[v];
-    for (int v = 0; v < 3 * my.nv; v++) Fy[v] = (real)(v % 3 == 0 ? -uy[v] : uy[v]);  // uy without the mirroring
+    real *Fx = malloc(sizeof(real) * 3 * (size_t)d.mx.nv), *Fy = malloc(sizeof(real) * 3 * (size_t)d.my.nv);
+    for (int v = 0; v < 3 * d.mx.nv; v++) Fx[v] = (real)d.ux[v];
+    for (int v = 0; v < 3 * d.my.nv; v++) Fy[v] = (real)(v % 3 == 0 ? -d.uy[v] : d.uy[v]);  // uy without the mirroring
     cfg.eval.pointmap = CFG_POINTMAP_FEATURES;
-    assert_int_equal(pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, NULL, NULL, 3, &cfg, 0, 0, &err), -1);
+    assert_int_equal(pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, d.B, NULL, NULL, 3, &cfg, 0, 0, &err), -1);
     assert_non_null(strstr(err.msg, "features"));
     err = (DfmError){0};
-    if (pipeline_pair_pointmap(p2p, NULL, &g, &x, &y, A, B, Fx, Fy, 3, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_feat, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    if (pipeline_pair_pointmap(p2p, NULL, &d.g, &d.x, &d.y, d.A, d.B, Fx, Fy, 3, &cfg, 0, 0, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_feat, p2p, d.x.ops.nv, d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
     double *cz = malloc(sizeof(double) * 40 * 40);
-    if (pipeline_pair_pointmap(p2p, cz, &g, &x, &y, A, B, Fx, Fy, 3, &cfg, 20, 40, &err)) fail_msg("%s", err.msg);
-    assert_int_equal(fmap_eval_pair(NULL, &e_feat_zoom, p2p, x.ops.nv, x.shape->gt, y.shape->gt, n, &tab, &err), 0);
+    if (pipeline_pair_pointmap(p2p, cz, &d.g, &d.x, &d.y, d.A, d.B, Fx, Fy, 3, &cfg, 20, 40, &err))
+        fail_msg("%s", err.msg);
+    assert_int_equal(fmap_eval_pair(NULL, &e_feat_zoom, p2p, d.x.ops.nv,
+                                    d.x.shape->gt, d.y.shape->gt, n, &tab, &err), 0);
     cfg.eval.pointmap = CFG_POINTMAP_FMAP;
     free(cz);
     free(Fx);
@@ -158,20 +192,9 @@ static void test_directions(void **state) {
     assert_true(e_zoom < 6);
     assert_true(e_swapped > 2 * e_net);
     free(p2p);
-    free(A);
-    free(B);
     free(Bm);
-    free(ux);
-    free(uy);
-    free(gtmp);
-    mesh_free(&mx);
-    mesh_free(&my);
     fmap_geo_table_free(&tab);
-    graph_free(&g);
-    pipeline_shape_release(&x, &prov);
-    pipeline_shape_release(&y, &prov);
-    dataset_free(&ds, &prov);
-    dir_remove(dir);
+    demo_pair_close(&d);
 }
 
 // Runs `steps` coupling (+ a little orientation) training steps on demo shapes 0 → 2 of a small network; returns
@@ -250,30 +273,15 @@ static void coupling_steps(const char *dir, int steps, double *first, double *la
 // pair's C_x→y, and the map read off that mean.
 static void test_fmap_solve_at_inference(void **state) {
     (void)state;
-    char dir[128], cache[160];
-    DemoDataOptions opt = demo3_write(dir, sizeof dir, "solve");
-    snprintf(cache, sizeof cache, "%s/cache", dir);
+    DemoPair d;
+    demo_pair_open(&d, "solve");
     DfmError err = {0};
-    DfmConfig cfg;
-    config_defaults(&cfg);
-    cfg.model.k_eig = 40;
-    cfg.fmap.k = 20;
+    DfmConfig cfg = d.cfg;
     enum { K = 20 };
-    Dataset ds;
-    OpsProviderCtx pctx;
-    OpsProvider prov;
-    ShapeData x, y;
-    open_demo_pair(&ds, &pctx, &prov, &x, &y, dir, cache, &cfg);
-    Mesh mx, my;
-    double *ux, *uy;
-    int *gtmp = malloc(sizeof(int) * (size_t)opt.n_gt);
-    assert_int_equal(demo_shape_generate(&opt, 0, &mx, gtmp, &ux, &err), 0);
-    assert_int_equal(demo_shape_generate(&opt, 2, &my, gtmp, &uy, &err), 0);
-    real *A = spectral_descr(&x, ux), *B = spectral_descr(&y, uy);
-    Graph g;
-    graph_init(&g, 0, 1);
-    g.training = false;
-    int nx = x.ops.nv, ny = y.ops.nv;
+    ShapeData *x = &d.x, *y = &d.y;
+    const real *A = d.A, *B = d.B;
+    Graph *g = &d.g;
+    int nx = x->ops.nv, ny = y->ops.nv;
     int *p0 = malloc(sizeof(int) * (size_t)nx), *p1 = malloc(sizeof(int) * (size_t)nx),
         *pc = malloc(sizeof(int) * (size_t)nx), *pswap = malloc(sizeof(int) * (size_t)ny);
     double c0[K * K], c1[K * K], cswap[K * K], csym[K * K];
@@ -283,26 +291,26 @@ static void test_fmap_solve_at_inference(void **state) {
         cfg.eval.fmap_mu = -1;
         cfg.eval.fmap_symmetric = false;
         assert_int_equal(config_validate(&cfg, "t", &err), 0);
-        if (pipeline_pair_pointmap(p0, c0, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        if (pipeline_pair_pointmap(p0, c0, g, x, y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
         cfg.eval.fmap_mu = 1e-3;  // = fmap.mu
-        if (pipeline_pair_pointmap(p1, c1, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        if (pipeline_pair_pointmap(p1, c1, g, x, y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
         assert_memory_equal(c0, c1, sizeof c0);
         assert_memory_equal(p0, p1, sizeof(int) * (size_t)nx);
         cfg.eval.fmap_mu = 0.1;  // another weight: the C of fmap.mu = 0.1
-        if (pipeline_pair_pointmap(p1, c1, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        if (pipeline_pair_pointmap(p1, c1, g, x, y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
         cfg.eval.fmap_mu = -1;
         cfg.fmap.mu = 0.1;
-        if (pipeline_pair_pointmap(pc, csym, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        if (pipeline_pair_pointmap(pc, csym, g, x, y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
         assert_memory_equal(c1, csym, sizeof c1);
         double diff = 0;
         for (int e = 0; e < K * K; e++) diff = fmax(diff, fabs(c1[e] - c0[e]));
         assert_true(diff > 1e-4);
         cfg.fmap.mu = 1e-3;
         // Symmetric: the mean of C_y→x (c0) and the transpose of the swapped pair's C_x→y.
-        if (pipeline_pair_pointmap(pswap, cswap, &g, &y, &x, B, A, NULL, NULL, P, &cfg, 0, 0, &err))
+        if (pipeline_pair_pointmap(pswap, cswap, g, y, x, B, A, NULL, NULL, P, &cfg, 0, 0, &err))
             fail_msg("%s", err.msg);
         cfg.eval.fmap_symmetric = true;
-        if (pipeline_pair_pointmap(p1, csym, &g, &x, &y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
+        if (pipeline_pair_pointmap(p1, csym, g, x, y, A, B, NULL, NULL, P, &cfg, 0, 0, &err)) fail_msg("%s", err.msg);
         double dev = 0, asym = 0;
         for (int r = 0; r < K; r++)
             for (int c = 0; c < K; c++) {
@@ -313,7 +321,7 @@ static void test_fmap_solve_at_inference(void **state) {
                       layer ? "wtfm" : "geomfmaps", dev, asym, diff);
         assert_true(dev <= 1e-6);
         assert_true(asym > 1e-6);  // the two directions differ, so the mean is a new map
-        FmapBasis bx = pipeline_basis(&x), by = pipeline_basis(&y);
+        FmapBasis bx = pipeline_basis(x), by = pipeline_basis(y);
         if (fmap_pointmap_from_C(pc, csym, K, K, &by, &bx, &err)) fail_msg("%s", err.msg);
         assert_memory_equal(p1, pc, sizeof(int) * (size_t)nx);
         cfg.eval.fmap_symmetric = false;
@@ -322,14 +330,8 @@ static void test_fmap_solve_at_inference(void **state) {
     cfg.eval.fmap_mu = -0.5;
     assert_int_equal(config_validate(&cfg, "t", &err), -1);
     assert_non_null(strstr(err.msg, "eval.fmap_mu"));
-    free(p0), free(p1), free(pc), free(pswap), free(A), free(B), free(ux), free(uy), free(gtmp);
-    mesh_free(&mx);
-    mesh_free(&my);
-    graph_free(&g);
-    pipeline_shape_release(&x, &prov);
-    pipeline_shape_release(&y, &prov);
-    dataset_free(&ds, &prov);
-    dir_remove(dir);
+    free(p0), free(p1), free(pc), free(pswap);
+    demo_pair_close(&d);
 }
 
 static void test_coupling_training(void **state) {

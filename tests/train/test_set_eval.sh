@@ -10,17 +10,7 @@ set -euo pipefail
 . "$(dirname "$0")/common.sh"
 test_workdir set_eval
 tiny_demo wks "n_descr: 16"
-cat >> "$T/cfg.yaml" <<CFG
-train:
-  steps: 4
-  seed: 5
-  threads: 1
-CFG
-"$DFM" train "$T/cfg.yaml" --set train.out_dir="$T/run" > train.log 2>&1 || { cat train.log; fail "train"; }
-CK="$T/run/final.safetensors"
-names=($(cat "$T/data/train.txt" "$T/data/test.txt"))
-a=${names[4]} b=${names[5]}
-printf '%s %s\n' "$a" "$b" > one.txt
+tiny_trained 4 5
 
 "$DFM" set-eval "$CK" --set eval.fmap_k=20 --out k20.safetensors > se.log 2>&1 || { cat se.log; fail "set-eval"; }
 "$DFM" inspect "$CK" > old.txt
