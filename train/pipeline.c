@@ -302,7 +302,7 @@ int pipeline_pair_pointmap(int *p2p, double *c_yx, Graph *g, const ShapeData *x,
     double mu = cfg->eval.fmap_mu >= 0 ? cfg->eval.fmap_mu : cfg->fmap.mu;
     Tensor *cyx = pipeline_fmap_layer_mu(g, cfg, mu, B, A, y->ops.evals, x->ops.evals);  // (k, k): tgt → src
     // eval.fmap_symmetric: the other direction's C_src→tgt too; for an isometry both are
-    // orthogonal and each is the other's transpose, so their mean halves the noise of either.
+    // orthogonal and each is the other's transpose, so their mean averages out part of the error of either.
     Tensor *cxy = cyx && cfg->eval.fmap_symmetric ? pipeline_fmap_layer_mu(g, cfg, mu, A, B, x->ops.evals, y->ops.evals)
                                                   : NULL;  // (k, k): src → tgt
     g->record = rec;
