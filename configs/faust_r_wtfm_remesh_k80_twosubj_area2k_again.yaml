@@ -1,0 +1,62 @@
+# FAUST_r, unsupervised: a third fine-tuning round, the second one again (Adam 2.5e-4 cosine over
+# 1500 steps from checkpoints/faust_r_wtfm_remesh_k80_twosubj_couple5000_area2k.safetensors, the same
+# loss, area sampling), validated as that model is shipped (eval.fmap_mu 1e-4, eval.fmap_symmetric).
+# Validation every 250 steps: 2.346, 2.337, 2.332, 2.324 @1000, 2.324, 2.325 (the model it starts
+# from: 2.336; one person 2.072, two people 2.551; original meshes 2.033, anisotropic 2.616, mixed
+# 2.323). 18 min on one core beside a second run, seed 1, 1 thread.
+# Shipped: checkpoints/faust_r_wtfm_remesh_k80_twosubj_area2k_again.safetensors = best.safetensors of
+# this config, step 1000; test 1.764, aniso 2.474, decimate 2.023, noise 1.927.
+# The recommended unsupervised model for humans (README "How the map is solved at inference").
+# Its ablation, fmap.mu 1e-4 in training too: configs/faust_r_wtfm_remesh_k80_twosubj_area2k_mu1e-4.yaml.
+data:
+  dir: runs/augdata/faust_r_remesh_mix2   # tools/make_remesh_mix.sh, as in configs/faust_r_wtfm_remesh_k80_twosubj.yaml
+  train_list: train.txt
+  test_list: test.txt
+  val_list: val.txt    # tr_reg_060-064 and 075-079, original and anisotropic (190 pairs), never trained on
+model:                 # DiffusionNet reference defaults (the authors': C_width 128, 4 blocks, C_out 128)
+  width: 128
+  n_blocks: 4
+  mlp_hidden: 128
+  dropout: 0.5
+  out_features: 128
+  k_eig: 128
+  input: wks
+  n_descr: 128
+fmap:
+  k: 80                # the paper: 50; 80 here (configs/faust_r_wtfm_k80.yaml, bench/run fmap_floor)
+  mu: 1.0e-3           # GeomFmaps' Laplacian term (the paper: 0; see above); the same as geomfmaps' default
+  mask: laplacian
+  both_directions: true
+  layer: wtfm
+  wtfm_scales: 5       # Nf = 5 (the paper's Fig. 6)
+  wtfm_solve: paper    # Eq. 8; "lstsq" is the exact minimiser of Eq. 5
+loss:
+  type: unsupervised
+  w_bij: 0             # the paper uses no SURFMNet term
+  w_orth: 0
+  w_lap: 0
+  w_pre: 0
+  w_couple: 1.0        # the coupling term (tau and couple_samples: their defaults, 0.07 and 1000)
+  w_orient: 0
+  w_sinkhorn: 1.0
+  sinkhorn_eps: 0.02   # the authors' exp(-d / (2 sigma^2)), sigma 0.1, d / mean(d)
+  sinkhorn_iters: 10
+  sinkhorn_samples: 500
+  sinkhorn_sampling: area   # samples drawn by vertex area, not uniformly over vertices (sinkhorn_loss.h)
+optim:
+  type: adam
+  lr: 2.5e-4
+  schedule: cosine     # to 0 at the last step (the constant-lr run collapsed at its end)
+train:
+  steps: 1500
+  checkpoint_every: 250
+  seed: 1
+  log_every: 50
+  out_dir: runs/faust_r_wtfm_remesh_k80_twosubj_area2k_again
+  init: checkpoints/faust_r_wtfm_remesh_k80_twosubj_couple5000_area2k.safetensors   # the network fine-tuned
+  augment: false       # WKS is rotation invariant
+eval:
+  every: 250
+  zoomout: ""
+  fmap_mu: 1.0e-4
+  fmap_symmetric: true
