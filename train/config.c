@@ -704,20 +704,18 @@ int config_validate(const DfmConfig *c, const char *name, DfmError *err) {
     if (c->eval.fmap_mu < 0 && c->eval.fmap_mu != -1)
         return dfm_error_set(err, "config %s: eval.fmap_mu = %g: the regularisation weight at inference must be >= 0 "
                                   "(or -1: fmap.mu)", name, c->eval.fmap_mu);
-    if (c->fmap.layer == CFG_LAYER_WTFM && c->fmap.wtfm_solve == CFG_WTFM_SOLVE_PAPER && c->eval.fmap_mu == 0 &&
-        c->model.out_features < c->fmap.k)
-        return dfm_error_set(err, "config %s: eval.fmap_mu = 0 with fmap.layer = wtfm and fmap.wtfm_solve = paper needs "
-                                  "model.out_features (%d) >= fmap.k (%d); set eval.fmap_mu > 0", name,
-                             c->model.out_features, c->fmap.k);
     if (c->eval.zoomout_k1 > c->model.k_eig)
         return dfm_error_set(err, "config %s: eval.zoomout = %d:%d needs %d eigenpairs but model.k_eig = %d", name,
                              c->eval.zoomout_k0, c->eval.zoomout_k1, c->eval.zoomout_k1, c->model.k_eig);
-    if (c->fmap.layer == CFG_LAYER_WTFM && c->fmap.wtfm_solve == CFG_WTFM_SOLVE_PAPER && c->fmap.mu == 0 &&
+    // The paper's WTFM solve without a regulariser (in training, fmap.mu, or at inference,
+    // eval.fmap_mu) solves the plain least squares first, which needs P >= k.
+    const char *mu_key = c->fmap.mu == 0 ? "fmap.mu" : c->eval.fmap_mu == 0 ? "eval.fmap_mu" : NULL;
+    if (mu_key && c->fmap.layer == CFG_LAYER_WTFM && c->fmap.wtfm_solve == CFG_WTFM_SOLVE_PAPER &&
         c->model.out_features < c->fmap.k)
-        return dfm_error_set(err, "config %s: fmap.layer = wtfm with fmap.wtfm_solve = paper and fmap.mu = 0 solves the "
+        return dfm_error_set(err, "config %s: fmap.layer = wtfm with fmap.wtfm_solve = paper and %s = 0 solves the "
                                   "plain least squares first, which needs model.out_features (%d) >= fmap.k (%d); "
-                                  "raise out_features, lower k, or set fmap.mu > 0", name, c->model.out_features,
-                             c->fmap.k);
+                                  "raise out_features, lower k, or set %s > 0", name, mu_key, c->model.out_features,
+                             c->fmap.k, mu_key);
     if (c->train.steps == 0 && c->train.epochs == 0)
         return dfm_error_set(err, "config %s: train.steps and train.epochs are both 0; set one of them", name);
     bool any = false;
