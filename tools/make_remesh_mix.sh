@@ -24,6 +24,9 @@
 # The ground truth is carried through by dfm perturb, so validation pairs mixing an original
 # and a remeshed shape are scored exactly. The generated data stays out of the repository
 # (derived from the licensed data): only this script and its seed are committed.
+# EXTRA="VARIANT:SEED:PREFIX ...": more copies of every training shape (never of a validation
+# shape), e.g. EXTRA="aniso:12:aniso2_ noise:11:noise_" adds a second anisotropic remeshing (other
+# draws: dense side, vertex count) and a noisy copy as off/aniso2_NAME.off, off/noise_NAME.off.
 # DFM_BIN: the dfm program to use (default: build it in BUILD, default build/release).
 set -euo pipefail
 src=${1:-${DFM_DATA:-../shared/data}/FAUST_r}
@@ -47,6 +50,15 @@ gen=$out/generated
 if [ ! -f "$gen/aniso/test.txt" ] || [ ! -f "$gen/decimate/test.txt" ]; then
   "$dfm" perturb "$src" --out "$gen" --list train.txt --variants aniso,decimate --seed "$seed"
 fi
+extra=${EXTRA:-}
+for e in $extra; do
+  IFS=: read -r ev es ep <<< "$e"
+  case "$ev" in aniso|decimate|noise|shuffle) ;; *) echo "make_remesh_mix: EXTRA entry '$e': the variant must be aniso, decimate, noise or shuffle (VARIANT:SEED:PREFIX)" >&2; exit 1;; esac
+  [[ "$es" =~ ^[0-9]+$ ]] && [ -n "$ep" ] || { echo "make_remesh_mix: EXTRA entry '$e' is not VARIANT:SEED:PREFIX (e.g. aniso:12:aniso2_)" >&2; exit 1; }
+  if [ ! -f "$out/generated_s$es/$ev/test.txt" ]; then
+    "$dfm" perturb "$src" --out "$out/generated_s$es" --list train.txt --variants "$ev" --seed "$es"
+  fi
+done
 mkdir -p "$out/off" "$out/corres"
 link() {  # from-dir name prefix
   ln -sfn "$1/off/$2.off" "$out/off/$3$2.off"
@@ -68,6 +80,11 @@ for i in "${!names[@]}"; do
     printf '%s\n' "$n" >> "$out/val.txt.tmp"
   else
     printf '%s\naniso_%s\ndec_%s\n' "$n" "$n" "$n" >> "$out/train.txt.tmp"
+    for e in $extra; do
+      IFS=: read -r ev es ep <<< "$e"
+      link "$out/generated_s$es/$ev" "$n" "$ep"
+      printf '%s%s\n' "$ep" "$n" >> "$out/train.txt.tmp"
+    done
     printf '%s\n' "$n" >> "$out/train_orig.txt.tmp"
   fi
 done

@@ -3,7 +3,8 @@
 # header says (3 shapes x 3 versions + the validation shape in 2 versions in train.txt, those 2 in
 # val.txt, no decimated copy of the validation shape anywhere), every link resolves, every copy
 # has its ground truth with the template's line count, dfm train accepts the set (validation
-# shapes taken out of training), and a second run writes the same lists and files.
+# shapes taken out of training), a second run writes the same lists and files, and EXTRA adds
+# copies of the training shapes only.
 # Skipped without the data, a failure under CI=true. About 5 s of CPU.
 set -uo pipefail
 DFM_BIN=${DFM_BIN:?DFM_BIN must point to the dfm program}
@@ -99,6 +100,27 @@ VAL="tr_reg_042" bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixw" > "
 check "VAL: a name not in train.txt is a clear error" [ $? -ne 0 ] && grep -q "VAL shape 'tr_reg_042' is not in" "$tmp/logw"
 VAL="tr_reg_001" N_TRAIN=2 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixw" > "$tmp/logw2" 2>&1
 check "VAL with N_TRAIN is refused" [ $? -ne 0 ] && grep -q "give one" "$tmp/logw2"
+# EXTRA: more copies of the training shapes only (a second aniso draw, a noisy copy).
+EXTRA="aniso:12:aniso2_ noise:11:noise_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixe" > "$tmp/loge" 2>&1
+check "EXTRA: exits 0 with 15 training and 2 validation shapes" grep -q "15 training shapes, 2 validation shapes" "$tmp/loge" || cat "$tmp/loge"
+for i in 000 001 002; do printf '%s\n' tr_reg_$i aniso_tr_reg_$i dec_tr_reg_$i aniso2_tr_reg_$i noise_tr_reg_$i; done > "$tmp/want_traine"
+printf '%s\n' tr_reg_003 aniso_tr_reg_003 >> "$tmp/want_traine"
+check "EXTRA: train.txt holds 5 versions of each training shape, then the validation shapes" cmp -s "$tmp/want_traine" "$tmp/mixe/train.txt"
+check "EXTRA: val.txt is unchanged" cmp -s "$tmp/want_val" "$tmp/mixe/val.txt"
+check "EXTRA: the validation shape gets no extra copy" bash -c "! grep -q -e aniso2_tr_reg_003 -e noise_tr_reg_003 '$tmp/mixe/train.txt'"
+check "EXTRA: the seed-12 remeshing is another triangulation than the seed-11 one" \
+  bash -c "! cmp -s '$tmp/mixe/off/aniso_tr_reg_000.off' '$tmp/mixe/off/aniso2_tr_reg_000.off'"
+check "EXTRA: the base copies are those without EXTRA" cmp -s "$out/off/aniso_tr_reg_000.off" "$tmp/mixe/off/aniso_tr_reg_000.off"
+nv_n=$(sed -n 2p "$tmp/mixe/off/noise_tr_reg_000.off" | awk '{print $1}')
+nv_o=$(sed -n 2p "$src/off/tr_reg_000.off" | awk '{print $1}')
+check "EXTRA: the noisy copy keeps the vertex count ($nv_n)" [ "$nv_n" = "$nv_o" ]
+bad=0
+while read -r n; do [ -r "$tmp/mixe/off/$n.off" ] && [ -r "$tmp/mixe/corres/$n.vts" ] || { echo "missing: $n"; bad=1; }; done < "$tmp/mixe/train.txt"
+check "EXTRA: every listed shape resolves" [ $bad -eq 0 ]
+EXTRA="blur:12:b_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixf" > "$tmp/logf" 2>&1
+check "EXTRA: an unknown variant is a clear error" [ $? -ne 0 ] && grep -q "EXTRA entry 'blur:12:b_'" "$tmp/logf"
+EXTRA="aniso:x:a_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixf" > "$tmp/logf2" 2>&1
+check "EXTRA: a bad seed is a clear error" [ $? -ne 0 ] && grep -q "is not VARIANT:SEED:PREFIX" "$tmp/logf2"
 N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$tmp/nonexistent" "$tmp/x" > "$tmp/log3" 2>&1
 check "a missing source is a clear error" [ $? -ne 0 ] && grep -q "nonexistent/train.txt not found" "$tmp/log3"
 [ $fails -eq 0 ] && echo "all checks passed" || echo "$fails check(s) failed"
