@@ -4,6 +4,14 @@
 # four rounds (2500 + 3500 + 1750 + 1000 steps, three restarts) that made the recommended model.
 # Validated as shipped (eval.fmap_mu 1e-4, eval.fmap_symmetric) every 500 steps on the two-person
 # split. Data: runs/augdata/faust_r_remesh_mix2 (configs/faust_r_wtfm_remesh_k80_twosubj.yaml).
+# Validation every 500 steps: 2.781, 2.604, 2.459, 2.402, 2.406, 2.349, 2.334, 2.328, 2.330, 2.329,
+# 2.327, 2.310, 2.302, 2.303, 2.299, 2.295 @8000, 2.300, 2.300 (one person 2.032, two 2.532; original
+# 2.012, anisotropic 2.580, mixed 2.294): below the four rounds' 2.324 (and the fourth, 2.313), and
+# already at 2.459 @1500. 95 min on one core (beside a second run for most of it), seed 1, 1 thread.
+# Shipped: checkpoints/faust_r_wtfm_remesh_k80_twosubj_scratch_area.safetensors = best.safetensors of
+# this config, step 8000 (it keeps eval.fmap_mu 1e-4, chosen again on validation: 3e-4 2.314, 3e-5
+# 2.302); test 1.762, aniso 2.439, decimate 2.006, noise 1.909. The recommended unsupervised model
+# for humans.
 data:
   dir: runs/augdata/faust_r_remesh_mix2   # tools/make_remesh_mix.sh, as in configs/faust_r_wtfm_remesh_k80_twosubj.yaml
   train_list: train.txt

@@ -43,7 +43,7 @@ run_eval() {  # model set zoomout(0|1)
   median=$(awk '/median pair x100/ {print $NF; exit}' "$out/$tag.log")
   echo "$tag mean $mean median $median" | tee -a "$summary"
 }
-read -r -a models <<< "${MODELS:-unsupervised supervised wtfm supervised_wtfm wtfm_remesh wtfm_k80 wtfm_remesh_k80 wtfm_remesh_k80_twosubj supervised_wtfm_remesh_k80 wtfm_remesh_k80_twosubj_area2k_again supervised_wtfm_remesh_k80_twosubj}"
+read -r -a models <<< "${MODELS:-unsupervised supervised wtfm supervised_wtfm wtfm_remesh wtfm_k80 wtfm_remesh_k80 wtfm_remesh_k80_twosubj supervised_wtfm_remesh_k80 wtfm_remesh_k80_twosubj_scratch_area supervised_wtfm_remesh_k80_twosubj}"
 for model in "${models[@]}"; do
   for s in clean "${sets[@]}"; do run_eval "$model" "$s" 0; done
 done
