@@ -50,14 +50,19 @@ gen=$out/generated
 if [ ! -f "$gen/aniso/test.txt" ] || [ ! -f "$gen/decimate/test.txt" ]; then
   "$dfm" perturb "$src" --out "$gen" --list train.txt --variants aniso,decimate --seed "$seed"
 fi
-extra=${EXTRA:-}
-for e in $extra; do
+# EXTRA, parsed once: copy k comes from $out/generated_s<seed>/<variant> under prefix k.
+extra_dirs=(); extra_prefixes=()
+used_prefixes=" aniso_ dec_ "
+for e in ${EXTRA:-}; do
   IFS=: read -r ev es ep <<< "$e"
   case "$ev" in aniso|decimate|noise|shuffle) ;; *) echo "make_remesh_mix: EXTRA entry '$e': the variant must be aniso, decimate, noise or shuffle (VARIANT:SEED:PREFIX)" >&2; exit 1;; esac
   [[ "$es" =~ ^[0-9]+$ ]] && [ -n "$ep" ] || { echo "make_remesh_mix: EXTRA entry '$e' is not VARIANT:SEED:PREFIX (e.g. aniso:12:aniso2_)" >&2; exit 1; }
+  [[ "$used_prefixes" != *" $ep "* ]] || { echo "make_remesh_mix: EXTRA entry '$e': prefix '$ep' is already used (aniso_ and dec_ are the base copies'); give each copy its own" >&2; exit 1; }
+  used_prefixes+="$ep "
   if [ ! -f "$out/generated_s$es/$ev/test.txt" ]; then
     "$dfm" perturb "$src" --out "$out/generated_s$es" --list train.txt --variants "$ev" --seed "$es"
   fi
+  extra_dirs+=("$out/generated_s$es/$ev"); extra_prefixes+=("$ep")
 done
 mkdir -p "$out/off" "$out/corres"
 link() {  # from-dir name prefix
@@ -80,10 +85,9 @@ for i in "${!names[@]}"; do
     printf '%s\n' "$n" >> "$out/val.txt.tmp"
   else
     printf '%s\naniso_%s\ndec_%s\n' "$n" "$n" "$n" >> "$out/train.txt.tmp"
-    for e in $extra; do
-      IFS=: read -r ev es ep <<< "$e"
-      link "$out/generated_s$es/$ev" "$n" "$ep"
-      printf '%s%s\n' "$ep" "$n" >> "$out/train.txt.tmp"
+    for k in "${!extra_dirs[@]}"; do
+      link "${extra_dirs[$k]}" "$n" "${extra_prefixes[$k]}"
+      printf '%s%s\n' "${extra_prefixes[$k]}" "$n" >> "$out/train.txt.tmp"
     done
     printf '%s\n' "$n" >> "$out/train_orig.txt.tmp"
   fi

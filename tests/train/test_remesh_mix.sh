@@ -121,6 +121,10 @@ EXTRA="blur:12:b_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$t
 check "EXTRA: an unknown variant is a clear error" [ $? -ne 0 ] && grep -q "EXTRA entry 'blur:12:b_'" "$tmp/logf"
 EXTRA="aniso:x:a_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixf" > "$tmp/logf2" 2>&1
 check "EXTRA: a bad seed is a clear error" [ $? -ne 0 ] && grep -q "is not VARIANT:SEED:PREFIX" "$tmp/logf2"
+EXTRA="aniso:12:dec_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixf" > "$tmp/logf3" 2>&1
+check "EXTRA: a prefix that would overwrite the base copies is refused" [ $? -ne 0 ] && grep -q "prefix 'dec_' is already used" "$tmp/logf3"
+EXTRA="aniso:12:a2_ noise:12:a2_" N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$src" "$tmp/mixf" > "$tmp/logf4" 2>&1
+check "EXTRA: two copies under one prefix are refused" [ $? -ne 0 ] && grep -q "prefix 'a2_' is already used" "$tmp/logf4"
 N_TRAIN=3 bash "$SRC_DIR/tools/make_remesh_mix.sh" "$tmp/nonexistent" "$tmp/x" > "$tmp/log3" 2>&1
 check "a missing source is a clear error" [ $? -ne 0 ] && grep -q "nonexistent/train.txt not found" "$tmp/log3"
 [ $fails -eq 0 ] && echo "all checks passed" || echo "$fails check(s) failed"
